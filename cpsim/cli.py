@@ -1,0 +1,265 @@
+"""The ``cpsim`` command. Errors a user can cause print one line to stderr and exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cpsim._version import __version__
+from cpsim.errors import CpsimError
+
+#: Default folder for run outputs: out/<scenario name>.
+OUT_ROOT = Path("out")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (and exit code 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _print_summary(metrics: dict[str, Any]) -> None:
+    def f(v: Any, fmt: str) -> str:
+        return "null" if v is None else format(v, fmt)
+
+    print(f"  tracking rms {f(metrics['tracking_rms_rad'], '.2e')} rad, "
+          f"max {f(metrics['tracking_max_rad'], '.2e')} rad; "
+          f"goal error {f(metrics['goal_error_rad'], '.2e')} rad; "
+          f"time to goal {f(metrics['time_to_goal_s'], '.3f')} s")
+    print(f"  peak torque {f(metrics['peak_torque_nm'], '.1f')} N m, "
+          f"saturation {f(metrics['saturation_fraction'], '.3f')}, "
+          f"phase delay {f(metrics['phase_delay_s'], '.3f')} s"
+          + ("" if metrics.get("hand_final_error_m") is None else
+             f", hand error {metrics['hand_final_error_m'] * 1e3:.1f} mm"))
+    if metrics["diverged"]:
+        print(f"  DIVERGED at {metrics['diverged_at_s']:.3f} s")
+
+
+def _overrides(items: Sequence[str]) -> dict[str, Any]:
+    from cpsim.scenario import parse_override
+
+    return dict(parse_override(s) for s in items)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from cpsim.outputs import write_run
+    from cpsim.runner import run
+    from cpsim.scenario import load_scenario
+
+    overrides = _overrides(args.set)
+    if args.seed is not None:
+        overrides["run.seed"] = args.seed
+    scenario = load_scenario(args.scenario, overrides)
+    video_opts = _video_options(args) if args.video else None
+    result = run(scenario, coupling=False if args.no_coupling else None, progress=True)
+    out = Path(args.out) if args.out else OUT_ROOT / scenario.name
+
+    def extra(tmp: Path) -> None:
+        if video_opts is not None:
+            from cpsim.render.video import render_video
+
+            render_video([result], tmp / video_opts.pop("name"), **video_opts)
+            from cpsim.render.filmstrip import write_filmstrip
+
+            write_filmstrip(result, tmp / "filmstrip.png")
+
+    paths = write_run(result, out, extra=extra)
+    print(f"{scenario.name}: wrote {', '.join(p.name for p in paths.values())} to {out}/")
+    _print_summary(result.metrics)
+    return 0
+
+
+def _video_options(args: argparse.Namespace) -> dict[str, Any]:
+    opts: dict[str, Any] = {"name": "video.gif" if args.gif else "video.mp4"}
+    for key in ("camera", "width", "height", "fps", "speed"):
+        if getattr(args, key, None) is not None:
+            opts[key] = getattr(args, key)
+    from cpsim.render.video import check_video_options
+
+    check_video_options(**{k: v for k, v in opts.items() if k != "name"})
+    return opts
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from cpsim.scenario import load_scenario, scenarios_dir
+
+    files = sorted(scenarios_dir().glob("*.toml"))
+    width = max(len(f.stem) for f in files)
+    for f in files:
+        sc = load_scenario(f, check_names=False)
+        print(f"{f.stem:<{width}}  {sc.run['description']}")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from cpsim.check import check_expectations, check_golden, load_golden, write_golden
+    from cpsim.runner import run
+    from cpsim.scenario import load_scenario, scenarios_dir
+
+    names = args.scenarios or [f.stem for f in sorted(scenarios_dir().glob("*.toml"))]
+    scenarios = [load_scenario(n) for n in names]  # validate all before running any
+    failed = 0
+    rows = []
+    for sc in scenarios:
+        result = run(sc)
+        findings = check_expectations(result.metrics, sc.expect)
+        golden = load_golden(sc.name)
+        if args.update:
+            path = write_golden(sc.name, result.metrics)
+            note = f"golden written: {path}"
+        elif golden is None:
+            note = "no golden file (run cpsim check --update)"
+            findings.append(_missing_golden())
+        else:
+            findings += check_golden(result.metrics, golden)
+            note = ""
+        bad = [f for f in findings if not f.ok and not (args.update and f.source == "golden")]
+        failed += bool(bad)
+        rows.append((sc.name, "FAIL" if bad else "ok", result.metrics, bad, note))
+        print(f"{sc.name:<16} {'FAIL' if bad else 'ok':<5} "
+              f"rms {result.metrics['tracking_rms_rad']:.2e} rad  "
+              f"goal {result.metrics['goal_error_rad']:.2e} rad  "
+              f"peak {result.metrics['peak_torque_nm']:7.1f} N m  {note}")
+        for f in bad:
+            print(f"    {f.source}: {f.metric} = {f.value} not {f.reference}")
+    print(f"{len(rows) - failed}/{len(rows)} scenarios pass")
+    return 1 if failed else 0
+
+
+def _missing_golden() -> Any:
+    from cpsim.check import Finding
+
+    return Finding("golden", None, "a golden file", False, "golden")
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from cpsim.demo_io import read_demo
+    from cpsim.policy import fit
+
+    t, y, joints = read_demo(args.demo)
+    pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
+    ro = pol.rollout(dt=args.dt, duration=float(t[-1] - t[0]))
+    yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
+    rng = np.ptp(y, axis=0)
+    nrmse = np.sqrt(np.mean((yi - y) ** 2, axis=0)) / np.where(rng > 0, rng, 1.0)
+    pol.save(args.out)
+    names = joints or [f"dof{i}" for i in range(y.shape[1])]
+    print(f"wrote {args.out}: {pol.kind}, {pol.n_dof} DOF x {pol.n_basis} basis ({args.method})")
+    for n, e in zip(names, nrmse, strict=True):
+        print(f"  {n}: reproduction error {e * 100:.3f} % of range")
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from cpsim.render.video import render_video
+    from cpsim.runner import load_log
+
+    opts = _video_options(args)
+    opts.pop("name")
+    results = [load_log(p) for p in args.logs]
+    if len(results) > 1 and not args.side_by_side:
+        raise CpsimError("several logs need --side-by-side (or render them one at a time)")
+    render_video(results, Path(args.out), **opts)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="cpsim", description="Control policies learned by imitation, on a "
+                "simulated 30-DOF humanoid (MuJoCo + Pinocchio).")
+    p.add_argument("--version", action="version", version=f"cpsim {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, plot.png")
+    r.add_argument("scenario", help="a scenario file, or the name of a shipped one (cpsim list)")
+    r.add_argument("--out", help="output folder (default: out/<scenario name>)")
+    r.add_argument("--no-coupling", action="store_true", help="run without the coupling terms")
+    r.add_argument("--seed", type=int, help="override run.seed")
+    r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a scenario value, e.g. --set coupling.alpha_pr=100")
+    r.add_argument("--video", action="store_true", help="also render video.mp4 and a filmstrip")
+    _add_video_args(r)
+    r.set_defaults(func=cmd_run)
+
+    ls = sub.add_parser("list", help="list the shipped scenarios")
+    ls.set_defaults(func=cmd_list)
+
+    c = sub.add_parser("check", help="run scenarios against their expectations and golden "
+                       "metrics; exit 1 on a regression")
+    c.add_argument("scenarios", nargs="*", help="scenario files or names (default: all shipped)")
+    c.add_argument("--update", action="store_true", help="rewrite the golden metrics files")
+    c.set_defaults(func=cmd_check)
+
+    f = sub.add_parser("fit", help="fit a policy to a demonstration (CSV or NPZ)")
+    f.add_argument("demo", help="CSV (time column, one column per joint) or NPZ (t, y)")
+    f.add_argument("--out", required=True, help="policy JSON to write")
+    f.add_argument("--n-basis", type=int, default=25)
+    f.add_argument("--method", choices=("rls", "lwr", "lsq"), default="rls")
+    f.add_argument("--kind", choices=("cp2001", "dmp"), default="cp2001")
+    f.add_argument("--dt", type=float, default=0.001, help="rollout step for the report [s]")
+    f.set_defaults(func=cmd_fit)
+
+    v = sub.add_parser("render", help="render the video of one run, or of runs side by side")
+    v.add_argument("logs", nargs="+", help="log.npz files written by cpsim run")
+    v.add_argument("--out", required=True, help="video file (.mp4 or .gif)")
+    v.add_argument("--side-by-side", action="store_true", help="put the runs next to each other")
+    _add_video_args(v)
+    v.set_defaults(func=cmd_render)
+
+    for name, mod, help_ in _EXTRA_COMMANDS:
+        try:
+            module = __import__(mod, fromlist=["add_parser"])
+        except ImportError:
+            continue
+        module.add_parser(sub, name, help_)
+    return p
+
+
+#: Subcommands defined in their own modules: (name, module with add_parser(sub, name, help)).
+_EXTRA_COMMANDS: tuple[tuple[str, str, str], ...] = (
+    ("dataset", "cpsim.reaching.cli", "write the synthetic reaching dataset (NPZ and CSV)"),
+    ("reproduce", "cpsim.reaching.cli", "reproduce the paper's figures and numbers"),
+    ("sweep", "cpsim.sweep.cli", "run a sweep of scenario variations on Dask"),
+    ("bench", "cpsim.bench.cli", "run the benchmarks; print a table, write JSON"),
+)
+
+
+def _add_video_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--camera", help="front, side, three_quarter, closeup, left_eye, right_eye, "
+                   "or free:AZIMUTH,ELEVATION,DISTANCE")
+    p.add_argument("--width", type=int)
+    p.add_argument("--height", type=int)
+    p.add_argument("--fps", type=float)
+    p.add_argument("--speed", type=float, help="playback speed (0.5 = slow motion)")
+    p.add_argument("--gif", action="store_true", help="write a GIF instead of an MP4")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except CpsimError as e:
+        sys.stderr.write(f"cpsim: error: {e}\n")
+        return 2
+    except OSError as e:
+        sys.stderr.write(f"cpsim: error: {e.filename or ''}: {e.strerror or e}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("cpsim: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,228 @@
+"""Perturbation kinds: what each adds to the scene, and what it does at onset, per tick and at stop.
+
+A kind is a small class with up to four hooks, all optional:
+
+- ``build(spec)``: add bodies, geoms or equalities to the scene's ``MjSpec`` before compiling;
+- ``start(sim)`` / ``stop(sim)``: called once at the tick of onset / end;
+- ``tick(sim)``: called every tick while active (only the kinds that need it define it).
+
+Mechanisms (measured on mujoco 4.0.1, see DESIGN.md): a hold is a weld to a mocap body switched
+with ``data.eq_active``; a joint hold is a joint equality; a push writes ``data.xfrc_applied``;
+an obstacle is a static body whose contact is switched with ``geom_contype``/``conaffinity``.
+Sensor and actuator faults act on the values the runner passes around (see ``cpsim.runner``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+
+from cpsim.constants import PROP_CONAFFINITY, PROP_CONTYPE
+from cpsim.scenario.types import Perturbation
+
+if TYPE_CHECKING:
+    from cpsim.runner import Simulation
+
+
+class Kind:
+    """Base class; ``p`` is the validated perturbation."""
+
+    def __init__(self, p: Perturbation):
+        self.p = p
+        self.name = f"cpsim_{p.label}"
+
+    def build(self, spec: mujoco.MjSpec) -> None:
+        """Add what this perturbation needs to the scene (before compile)."""
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        """Resolve names to ids on the compiled model."""
+
+    def start(self, sim: Simulation) -> None:
+        """Called once at the onset tick."""
+
+    def stop(self, sim: Simulation) -> None:
+        """Called once at the end tick."""
+
+    def info(self) -> dict[str, Any]:
+        """What the renderer and plots need to draw it."""
+        return self.p.as_dict()
+
+
+class Hold(Kind):
+    """Weld a body to where it is at onset (the held hand of seed Fig. 2)."""
+
+    def build(self, spec: mujoco.MjSpec) -> None:
+        anchor = spec.worldbody.add_body(name=f"{self.name}_anchor", mocap=True)
+        anchor.add_site(name=f"{self.name}_site", size=[0.01, 0.01, 0.01])
+        eq = spec.add_equality(name=f"{self.name}_weld", type=mujoco.mjtEq.mjEQ_WELD,
+                               objtype=mujoco.mjtObj.mjOBJ_BODY)
+        eq.name1, eq.name2 = f"{self.name}_anchor", self.p.params["body"]
+        eq.active = False
+        # Stiff but soft enough to stay stable at the 1 ms step.
+        eq.solref = [0.01, 1.0]
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self.body = model.body(self.p.params["body"]).id
+        anchor = model.body(f"{self.name}_anchor")
+        self.mocap = int(anchor.mocapid[0])
+        self.eq = model.equality(f"{self.name}_weld").id
+        # Relative pose of the body in the anchor's frame: identity, so the weld holds the body
+        # exactly where the anchor is put at onset. Layout: anchor(3), relpos(3), relquat(4).
+        model.eq_data[self.eq, 3:10] = [0, 0, 0, 1, 0, 0, 0]
+
+    def start(self, sim: Simulation) -> None:
+        d = sim.data
+        d.mocap_pos[self.mocap] = d.xpos[self.body]
+        d.mocap_quat[self.mocap] = d.xquat[self.body]
+        d.eq_active[self.eq] = 1
+
+    def stop(self, sim: Simulation) -> None:
+        sim.data.eq_active[self.eq] = 0
+
+
+class JointHold(Kind):
+    """Lock a joint at its angle at onset (a joint equality with a constant polynomial)."""
+
+    def build(self, spec: mujoco.MjSpec) -> None:
+        eq = spec.add_equality(name=f"{self.name}_lock", type=mujoco.mjtEq.mjEQ_JOINT,
+                               objtype=mujoco.mjtObj.mjOBJ_JOINT)
+        eq.name1 = self.p.params["joint"]
+        eq.active = False
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self.eq = model.equality(f"{self.name}_lock").id
+        self.qadr = int(model.joint(self.p.params["joint"]).qposadr[0])
+        self.model = model
+
+    def start(self, sim: Simulation) -> None:
+        # joint equality: q1 = polycoef[0] when joint2 is absent.
+        self.model.eq_data[self.eq, :5] = [sim.data.qpos[self.qadr], 0, 0, 0, 0]
+        sim.data.eq_active[self.eq] = 1
+
+    def stop(self, sim: Simulation) -> None:
+        sim.data.eq_active[self.eq] = 0
+
+
+class Push(Kind):
+    """A constant world-frame force and torque on a body's centre of mass."""
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self.body = model.body(self.p.params["body"]).id
+        self.wrench = np.array([*self.p.params["force_n"], *self.p.params["torque_nm"]])
+
+    def start(self, sim: Simulation) -> None:
+        sim.data.xfrc_applied[self.body] = self.wrench
+
+    def stop(self, sim: Simulation) -> None:
+        sim.data.xfrc_applied[self.body] = 0.0
+
+
+_GEOM_TYPES = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+               "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}
+
+
+class Obstacle(Kind):
+    """A static body in the arm's path; solid only inside its window."""
+
+    def build(self, spec: mujoco.MjSpec) -> None:
+        body = spec.worldbody.add_body(name=f"{self.name}_body", pos=self.p.params["pos_m"])
+        size = list(self.p.params["size_m"]) + [0.0] * (3 - len(self.p.params["size_m"]))
+        body.add_geom(name=f"{self.name}_geom", type=_GEOM_TYPES[self.p.params["shape"]],
+                      size=size[:3], rgba=[0.8, 0.3, 0.2, 0.35], contype=0, conaffinity=0)
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self.geom = model.geom(f"{self.name}_geom").id
+        self.model = model
+
+    def start(self, sim: Simulation) -> None:
+        self.model.geom_contype[self.geom] = PROP_CONTYPE
+        self.model.geom_conaffinity[self.geom] = PROP_CONAFFINITY
+        self.model.geom_rgba[self.geom, 3] = 0.9
+
+    def stop(self, sim: Simulation) -> None:
+        self.model.geom_contype[self.geom] = 0
+        self.model.geom_conaffinity[self.geom] = 0
+        self.model.geom_rgba[self.geom, 3] = 0.35
+
+
+class GoalSwitch(Kind):
+    """A new goal at ``start_s``: the policy's g changes on line. The runner resolves it."""
+
+    def start(self, sim: Simulation) -> None:
+        sim.set_goal(sim.switch_goals[self.p.index])
+
+
+class SensorFault(Kind):
+    """Noise, delay or dropout on the positions fed back to the policy (not the controller)."""
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self.delay_ticks = 0
+
+    def start(self, sim: Simulation) -> None:
+        prm = self.p.params
+        sel = prm["joints"] or sim.driven
+        self.mask = np.array([j in sel for j in sim.driven])
+        self.delay_ticks = round(prm["delay_s"] / sim.dt)
+        sim.sensor = self
+
+    def stop(self, sim: Simulation) -> None:
+        sim.sensor = None
+
+    def read(self, sim: Simulation, k: int, y_true: np.ndarray) -> np.ndarray:
+        """The fed-back reading at tick k from the logged history of true positions."""
+        prm = self.p.params
+        y = y_true
+        if self.delay_ticks:
+            # The true driven positions are logged before this call, so the history is there.
+            y = sim.log_q[max(k - self.delay_ticks, 0), sim.driven_idx]
+        if prm["noise_rad"] > 0:
+            y = y + sim.rng.normal(0.0, prm["noise_rad"], y.shape)
+        if prm["dropout"] > 0 and sim.last_fed is not None:
+            lost = sim.rng.random(y.shape) < prm["dropout"]
+            y = np.where(lost, sim.last_fed, y)
+        return np.where(self.mask, y, y_true)
+
+
+class ActuatorFault(Kind):
+    """Weakness (a fraction of the commanded torque) or a lower torque limit on some joints."""
+
+    def start(self, sim: Simulation) -> None:
+        prm = self.p.params
+        idx = [sim.robot.joint_index(j) for j in prm["joints"]]
+        self.saved = sim.controller.torque_limits.copy()
+        limits = self.saved.copy()
+        if prm["torque_limit_nm"] is not None:
+            limits[idx] = np.minimum(limits[idx], prm["torque_limit_nm"])
+        sim.controller.torque_limits = limits
+        strength = sim.strength.copy()
+        strength[idx] *= prm["strength"]
+        sim.strength = strength
+
+    def stop(self, sim: Simulation) -> None:
+        prm = self.p.params
+        sim.controller.torque_limits = self.saved
+        idx = [sim.robot.joint_index(j) for j in prm["joints"]]
+        strength = sim.strength.copy()
+        strength[idx] /= prm["strength"] if prm["strength"] > 0 else 1.0
+        if prm["strength"] == 0:
+            strength[idx] = 1.0
+        sim.strength = strength
+
+
+#: Registry of perturbation kinds by the name used in scenario files.
+KINDS: dict[str, type[Kind]] = {
+    "hold": Hold,
+    "joint_hold": JointHold,
+    "push": Push,
+    "obstacle": Obstacle,
+    "goal_switch": GoalSwitch,
+    "sensor": SensorFault,
+    "actuator": ActuatorFault,
+}
+
+
+def make(p: Perturbation) -> Kind:
+    """The perturbation object for a validated perturbation."""
+    return KINDS[p.kind](p)

@@ -1,0 +1,111 @@
+"""From a scenario's [policy] table to a policy, its goal and its Cartesian target.
+
+The built-in reach fits a policy to a minimum-jerk joint-space demonstration from the ``home``
+posture to the IK solution of a reaching-grid target; its goal is that solution.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from cpsim import constants
+from cpsim.demo_io import read_demo
+from cpsim.errors import InputError, ScenarioError
+from cpsim.ik import solve_ik
+from cpsim.policy import Policy, fit, load_policy, min_jerk
+from cpsim.robot import Robot
+from cpsim.scenario.types import Scenario
+
+#: Sampling rate of the built-in demonstration [Hz] (the Sensuit's rate, seed §4.2.1).
+DEMO_RATE_HZ = 100.0
+#: The policy must reach an IK target to this accuracy [m], or the scenario is refused.
+IK_TOL_M = 2e-3
+
+
+#: Fingertip site of each arm, the point that IK puts on a target.
+FINGERTIP = {"right": constants.R_FINGERTIP, "left": constants.L_FINGERTIP}
+
+
+def arm_of(joint: str) -> str:
+    return "left" if joint.startswith("L_") else "right"
+
+
+def grid_point(robot: Robot, label: list[float] | np.ndarray, arm: str = "right") -> np.ndarray:
+    """World position of a reaching-grid target; the left arm's grid is the mirror image."""
+    labels, points = robot.reach_targets()
+    i = int(np.argmin(np.abs(labels - np.asarray(label)).sum(axis=1)))
+    p = points[i].copy()
+    if arm == "left":
+        p[1] = -p[1]
+    return p
+
+
+def ik_goal(robot: Robot, joints: list[str], xyz_by_arm: dict[str, np.ndarray],
+            source: str) -> np.ndarray:
+    """Goal angles of the driven joints that put each arm's fingertip on its target."""
+    q = robot.home_q.copy()
+    for arm, xyz in xyz_by_arm.items():
+        arm_joints = [j for j in joints if arm_of(j) == arm]
+        if not arm_joints:
+            continue
+        res = solve_ik(robot, FINGERTIP[arm], xyz, arm_joints, q0=q)
+        if res.error_m > IK_TOL_M:
+            raise ScenarioError(f"{source}: target {np.round(xyz, 3).tolist()} m is out of "
+                                f"reach of the {arm} arm with {', '.join(arm_joints)} "
+                                f"(IK error {res.error_m * 1e3:.1f} mm)")
+        q = res.q
+    return np.array([q[robot.joint_index(j)] for j in joints])
+
+
+def resolve_goal(table: dict[str, Any], scenario: Scenario, robot: Robot,
+                 default: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Goal angles and the right-arm Cartesian target from ``goal``/``target``/``target_xyz``."""
+    joints = scenario.policy["joints"]
+    arms = sorted({arm_of(j) for j in joints})
+    if table.get("goal") is not None:
+        return np.asarray(table["goal"], float), None
+    if table.get("target_xyz") is not None:
+        xyz = np.asarray(table["target_xyz"], float)
+        by_arm = {a: (xyz if a == "right" else xyz * [1, -1, 1]) for a in arms}
+        return ik_goal(robot, joints, by_arm, scenario.source), xyz
+    if table.get("target") is not None:
+        by_arm = {a: grid_point(robot, table["target"], a) for a in arms}
+        return ik_goal(robot, joints, by_arm, scenario.source), by_arm.get("right")
+    if default is None:
+        raise AssertionError("a goal must be resolvable")  # the loader guarantees a default
+    return default, None
+
+
+def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, np.ndarray | None]:
+    """The scenario's policy, its goal (n_dof,) and the right-hand Cartesian target (or None)."""
+    pt = scenario.policy
+    joints = pt["joints"]
+    start = robot.home_q[[robot.joint_index(j) for j in joints]]
+    params = {"n_basis": pt["n_basis"], "method": pt["method"], "kind": pt["kind"]}
+    if pt["source"] == "reach":
+        table = dict(pt)
+        if all(pt[k] is None for k in ("goal", "target", "target_xyz")):
+            table["target"] = [0.0, 0.0]
+        goal, xyz = resolve_goal(table, scenario, robot, None)
+        t = np.arange(0.0, pt["demo_duration_s"] + 1e-9, 1.0 / DEMO_RATE_HZ)
+        try:
+            policy = fit(t, min_jerk(t, start, goal), **params)
+        except InputError as e:
+            raise ScenarioError(f"{scenario.source}: policy: {e}") from None
+    else:
+        if pt["source"] == "file":
+            policy = load_policy(pt["file"])
+        else:
+            t, y, names = read_demo(pt["file"])
+            if names is not None and list(names) != list(joints):
+                raise ScenarioError(f"{scenario.source}: policy.joints: got {joints}; allowed: "
+                                    f"the demo's columns {names}")
+            policy = fit(t, y, **params)
+        if policy.n_dof != len(joints):
+            raise ScenarioError(f"{scenario.source}: policy.joints: got {len(joints)} joints; "
+                                f"allowed: {policy.n_dof}, the policy's DOFs")
+        goal, xyz = resolve_goal(pt, scenario, robot, np.asarray(policy.goal, float))
+    policy.time_scale = policy.time_scale * pt["time_scale"]
+    return policy, np.asarray(goal, float), xyz

@@ -1,0 +1,422 @@
+"""Read a scenario TOML file, apply ``--set`` overrides, validate it once, before anything runs.
+
+Every error is a :class:`~cpsim.errors.ScenarioError` whose message is one line:
+``FILE: KEY.PATH: got VALUE; allowed: WHAT``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from cpsim.errors import ScenarioError
+from cpsim.scenario.schema import (
+    METRIC_DIRECTIONS,
+    PERTURBATION_COMMON,
+    PERTURBATION_KINDS,
+    REQUIRED,
+    TABLES,
+    Field,
+)
+from cpsim.scenario.types import Perturbation, Scenario
+
+#: Physics step of the model [s]; the control period must be a whole multiple of it.
+PHYSICS_DT_S = 0.001
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, dict):
+        return "a table"
+    return str(value).replace("True", "true").replace("False", "false")
+
+
+class _Checker:
+    """Collects the context (file name, model names) that every error message needs."""
+
+    def __init__(self, source: str, names: Mapping[str, Sequence[str]] | None):
+        self.source = source
+        self.names = names or {}
+
+    def fail(self, key: str, value: Any, allowed: str) -> ScenarioError:
+        got = "missing" if value is REQUIRED else f"got {_fmt(value)}"
+        return ScenarioError(f"{self.source}: {key}: {got}; allowed: {allowed}")
+
+    def unknown(self, key: str, allowed: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {key}: unknown key; allowed: {allowed}")
+
+    def value(self, key: str, spec: Field, value: Any) -> Any:
+        """Check one value against its field; return it normalised (ints to floats etc.)."""
+        kind = spec.kind
+        if kind in ("str", "path"):
+            if not isinstance(value, str):
+                raise self.fail(key, value, "a string" + self._choices(spec))
+            if spec.choices and value not in spec.choices:
+                raise self.fail(key, value, self._choices(spec, lead="one of "))
+            return value
+        if kind == "bool":
+            if not isinstance(value, bool):
+                raise self.fail(key, value, "true or false")
+            return value
+        if kind in ("float", "int"):
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+            if kind == "int":
+                ok = ok and float(value).is_integer()
+            if not ok or not math.isfinite(value):
+                raise self.fail(key, value, f"{'an integer' if kind == 'int' else 'a number'}"
+                                f"{self._range(spec)}")
+            self._check_range(key, spec, value)
+            return int(value) if kind == "int" else float(value)
+        if kind == "floats":
+            bad = not isinstance(value, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in value)
+            if bad or (spec.length is not None and len(value) != spec.length) or not value:
+                n = f"{spec.length} " if spec.length else ""
+                raise self.fail(key, value, f"a list of {n}finite numbers{self._range(spec)}")
+            for v in value:
+                self._check_range(key, spec, v, whole=value)
+            return [float(v) for v in value]
+        if kind == "strs":
+            if not isinstance(value, list) or not value or not all(
+                    isinstance(v, str) for v in value):
+                raise self.fail(key, value, "a non-empty list of strings" + self._choices(spec))
+            if spec.choices:
+                for v in value:
+                    if v not in spec.choices:
+                        raise self.fail(key, value, "a list of " + self._choices(spec))
+            if len(set(value)) != len(value):
+                raise self.fail(key, value, "a list without repeats")
+            return list(value)
+        raise AssertionError(f"unknown field kind {kind}")  # a bug in the schema, not input
+
+    def name(self, key: str, value: Any, what: str) -> str:
+        """Check that a joint/body/site name exists in the model."""
+        valid = self.names.get(what)
+        if valid is not None and value not in valid:
+            raise self.fail(key, value, f"a {what} of the model: {', '.join(valid)}")
+        return value
+
+    @staticmethod
+    def _choices(spec: Field, lead: str = " from ") -> str:
+        if not spec.choices:
+            return ""
+        return lead + ", ".join(_fmt(c) for c in spec.choices)
+
+    @staticmethod
+    def _range(spec: Field) -> str:
+        parts = []
+        if spec.min is not None:
+            parts.append(f"{'>' if spec.exclusive_min else '>='} {spec.min:g}")
+        if spec.max is not None:
+            parts.append(f"<= {spec.max:g}")
+        return (" " + " and ".join(parts)) if parts else ""
+
+    def _check_range(self, key: str, spec: Field, v: float, whole: Any = None) -> None:
+        low_bad = spec.min is not None and (v <= spec.min if spec.exclusive_min else v < spec.min)
+        high_bad = spec.max is not None and v > spec.max
+        if low_bad or high_bad:
+            noun = "a list of numbers" if whole is not None else "a number"
+            raise self.fail(key, v if whole is None else whole, noun + self._range(spec))
+
+    def table(self, key: str, raw: Any, fields: Mapping[str, Field]) -> dict[str, Any]:
+        """Validate a table: no unknown keys, required keys present, defaults filled in."""
+        if not isinstance(raw, dict):
+            raise self.fail(key, raw, "a table")
+        unknown = sorted(set(raw) - set(fields))
+        if unknown:
+            raise self.unknown(f"{key}.{unknown[0]}", "the keys " + ", ".join(fields))
+        out = {}
+        for name, spec in fields.items():
+            path = f"{key}.{name}" if key else name
+            if name in raw:
+                out[name] = self.value(path, spec, raw[name])
+            elif spec.default is REQUIRED:
+                raise self.fail(path, REQUIRED, "a value: " + (spec.doc or spec.kind))
+            else:
+                out[name] = spec.default
+        return out
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse ``key.path=value`` (value in TOML syntax, or a bare string)."""
+    if "=" not in text:
+        raise ScenarioError(f"--set {text}: expected key.path=value, e.g. run.seed=3")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any], source: str) -> None:
+    """Set ``a.b.c = value`` in the raw dict; list items by index (``perturbation.0.start_s``)."""
+    for key, value in overrides.items():
+        parts = key.split(".")
+        node: Any = raw
+        for i, part in enumerate(parts[:-1]):
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ScenarioError(f"{source}: {'.'.join(parts[:i + 1])}: no such list "
+                                        f"item; allowed: 0..{len(node) - 1}")
+                node = node[int(part)]
+            else:
+                node = node.setdefault(part, {})
+        last = parts[-1]
+        if isinstance(node, list):
+            if not last.isdigit() or int(last) >= len(node):
+                raise ScenarioError(f"{source}: {key}: no such list item")
+            node[int(last)] = value
+        elif isinstance(node, dict):
+            node[last] = value
+        else:
+            raise ScenarioError(f"{source}: {key}: {'.'.join(parts[:-1])} is not a table")
+
+
+def _reach_joints(arm: str) -> tuple[str, ...]:
+    from cpsim import constants
+
+    return tuple(("L_" + j[2:]) if arm == "left" else j for j in constants.REACH_JOINTS)
+
+
+def model_names() -> dict[str, tuple[str, ...]]:
+    """Names of the joints, bodies and sites of the robot, for validation."""
+    import mujoco
+
+    from cpsim import constants
+
+    model = mujoco.MjModel.from_xml_path(str(constants.SCENE_XML))
+    def names(obj: Any, n: int) -> tuple[str, ...]:
+        return tuple(n_ for n_ in (mujoco.mj_id2name(model, obj, i) for i in range(n)) if n_)
+    return {
+        "joint": tuple(constants.JOINTS),
+        "body": names(mujoco.mjtObj.mjOBJ_BODY, model.nbody),
+        "site": names(mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+    }
+
+
+_NAMES_CACHE: dict[str, tuple[str, ...]] | None = None
+
+
+def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None, *,
+                  check_names: bool = True) -> Scenario:
+    """Load and validate a scenario file (or a shipped scenario's name, e.g. ``"hold"``)."""
+    path = resolve_scenario_path(path)
+    source = str(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ScenarioError(f"{source}: cannot read the file ({e.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{source}: not valid TOML: {e}") from None
+    return scenario_from_dict(raw, source=source, base_dir=path.parent, default_name=path.stem,
+                              overrides=overrides, check_names=check_names)
+
+
+def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
+                       base_dir: Path | None = None, default_name: str = "scenario",
+                       overrides: Mapping[str, Any] | None = None,
+                       check_names: bool = True) -> Scenario:
+    """Validate an already parsed scenario table (``load_scenario`` without the file)."""
+    global _NAMES_CACHE
+    import copy
+
+    raw = copy.deepcopy(raw)
+    if overrides:
+        apply_overrides(raw, overrides, source)
+    if check_names and _NAMES_CACHE is None:
+        _NAMES_CACHE = model_names()
+    chk = _Checker(source, _NAMES_CACHE if check_names else None)
+    allowed_top = (*TABLES, "perturbation", "expect")
+    for key in raw:
+        if key not in allowed_top:
+            raise chk.unknown(key, "the tables " + ", ".join(
+                f"[{t}]" for t in TABLES) + ", [[perturbation]], [expect]")
+    tables = {name: chk.table(name, raw.get(name, {}), fields) for name, fields in TABLES.items()}
+    run, policy = tables["run"], tables["policy"]
+    run["name"] = run["name"] or default_name
+
+    period = 1.0 / run["control_hz"]
+    n_sub = round(period / PHYSICS_DT_S)
+    if n_sub < 1 or abs(n_sub * PHYSICS_DT_S - period) > 1e-9:
+        raise chk.fail("run.control_hz", run["control_hz"], "a rate whose period is a whole "
+                       f"multiple of the {PHYSICS_DT_S * 1e3:g} ms physics step "
+                       "(1000, 500, 250, 200, 100 ... Hz)")
+
+    # The policy's source and goal.
+    base_dir = base_dir or Path.cwd()
+    if policy["source"] in ("file", "demo"):
+        if policy["file"] is None:
+            raise chk.fail("policy.file", REQUIRED, f"a path, since policy.source = "
+                           f"{_fmt(policy['source'])}")
+        file = (base_dir / policy["file"]).resolve()
+        if not file.is_file():
+            raise chk.fail("policy.file", policy["file"], "an existing file (relative to "
+                           f"{base_dir})")
+        policy["file"] = str(file)
+        if policy["joints"] is None:
+            raise chk.fail("policy.joints", REQUIRED, "the joints the policy drives, since "
+                           f"policy.source = {_fmt(policy['source'])}")
+    elif policy["file"] is not None:
+        raise chk.fail("policy.file", policy["file"], 'no file when policy.source = "reach"')
+    for h in policy["target"] or ():
+        if h not in (-40, -20, 0, 20, 40):
+            raise chk.fail("policy.target", policy["target"],
+                           "two grid coordinates from -40, -20, 0, 20, 40 (cm)")
+    if policy["joints"] is None:
+        policy["joints"] = [j for arm in policy["arms"] for j in _reach_joints(arm)]
+    given = [k for k in ("target", "target_xyz", "goal") if policy[k] is not None]
+    if len(given) > 1:
+        raise chk.fail("policy", " and ".join(given), "at most one of target, target_xyz, goal")
+    for i, j in enumerate(policy["joints"]):
+        chk.name(f"policy.joints[{i}]", j, "joint")
+    n_dof = len(policy["joints"])
+    if policy["goal"] is not None and len(policy["goal"]) != n_dof:
+        raise chk.fail("policy.goal", policy["goal"], f"{n_dof} angles, one per driven joint "
+                       f"({', '.join(policy['joints'])})")
+
+    perts = _perturbations(chk, raw.get("perturbation", []), run["duration_s"], n_dof,
+                           policy["joints"])
+    expect = _expectations(chk, raw.get("expect", {}))
+    return Scenario(run=run, policy=policy, coupling=tables["coupling"],
+                    control=tables["control"], model=tables["model"],
+                    metrics=tables["metrics"], perturbations=tuple(perts), expect=expect,
+                    source=source)
+
+
+def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
+                   joints: Sequence[str]) -> list[Perturbation]:
+    if not isinstance(raw, list):
+        raise chk.fail("perturbation", raw, "an array of tables, written [[perturbation]]")
+    out: list[Perturbation] = []
+    for i, item in enumerate(raw):
+        key = f"perturbation[{i}]"
+        if not isinstance(item, dict):
+            raise chk.fail(key, item, "a table")
+        kind = item.get("kind", REQUIRED)
+        if kind is REQUIRED:
+            raise chk.fail(f"{key}.kind", REQUIRED, "one of " + ", ".join(PERTURBATION_KINDS))
+        chk.value(f"{key}.kind", PERTURBATION_COMMON["kind"], kind)
+        fields = {**PERTURBATION_COMMON, **PERTURBATION_KINDS[kind]}
+        p = chk.table(key, item, fields)
+        start, stop = p.pop("start_s"), p.pop("stop_s")
+        if start >= duration:
+            raise chk.fail(f"{key}.start_s", start, f"a time before the end of the run "
+                           f"({duration:g} s)")
+        if kind == "goal_switch":
+            if stop is not None:
+                raise chk.fail(f"{key}.stop_s", stop, "nothing: a goal switch happens at "
+                               "start_s")
+            given = [k for k in ("goal", "target", "target_xyz") if p[k] is not None]
+            if len(given) != 1:
+                raise chk.fail(key, "a goal_switch with " + (" and ".join(given) or "no goal"),
+                               "exactly one of goal, target, target_xyz")
+            if p["goal"] is not None and len(p["goal"]) != n_dof:
+                raise chk.fail(f"{key}.goal", p["goal"], f"{n_dof} angles, one per driven "
+                               "joint")
+            if p["target"] is not None and any(h not in (-40, -20, 0, 20, 40)
+                                               for h in p["target"]):
+                raise chk.fail(f"{key}.target", p["target"], "two grid coordinates from "
+                               "-40, -20, 0, 20, 40 (cm)")
+            stop = start
+        else:
+            stop = duration if stop is None else stop
+            chk.value(f"{key}.stop_s", Field("float", None, min=0.0), stop)
+            if stop <= start:
+                raise chk.fail(f"{key}.stop_s", stop, f"a time after start_s ({start:g} s)")
+            if stop > duration + 1e-12:
+                raise chk.fail(f"{key}.stop_s", stop, f"a time within the run (<= "
+                               f"{duration:g} s)")
+        for name in ("body",):
+            if name in p:
+                chk.name(f"{key}.{name}", p[name], "body")
+        if "joint" in p:
+            chk.name(f"{key}.joint", p["joint"], "joint")
+        if kind == "sensor":
+            if p["joints"] is not None:
+                for j, name in enumerate(p["joints"]):
+                    if name not in joints:
+                        raise chk.fail(f"{key}.joints[{j}]", name, "a driven joint: "
+                                       + ", ".join(joints))
+            if p["noise_rad"] == 0 and p["delay_s"] == 0 and p["dropout"] == 0:
+                raise chk.fail(key, "a sensor fault with no effect",
+                               "noise_rad, delay_s or dropout above 0")
+        if kind == "actuator":
+            for j, name in enumerate(p["joints"]):
+                chk.name(f"{key}.joints[{j}]", name, "joint")
+            if p["strength"] == 1.0 and p["torque_limit_nm"] is None:
+                raise chk.fail(key, "an actuator fault with no effect",
+                               "strength below 1 or a torque_limit_nm")
+        label = p.pop("label") or f"{kind}{i}"
+        out.append(Perturbation(kind=kind, start_s=start, stop_s=stop, label=label,
+                                params=p, index=i))
+    _check_overlaps(chk, out)
+    return out
+
+
+def _check_overlaps(chk: _Checker, perts: Sequence[Perturbation]) -> None:
+    """Two holds of one body, two locks of one joint, two pushes of one body may not overlap."""
+    def resource(p: Perturbation) -> str | None:
+        if p.kind in ("hold", "push"):
+            return f"{p.kind}:{p.params['body']}"
+        if p.kind == "joint_hold":
+            return f"joint_hold:{p.params['joint']}"
+        if p.kind == "sensor":
+            return "sensor"
+        return None
+
+    for a_i, a in enumerate(perts):
+        for b in perts[a_i + 1:]:
+            ra = resource(a)
+            if ra and ra == resource(b) and a.start_s < b.stop_s and b.start_s < a.stop_s:
+                raise chk.fail(f"perturbation[{b.index}]", f"{b.kind} from {b.start_s:g} to "
+                               f"{b.stop_s:g} s", f"a window that does not overlap "
+                               f"perturbation[{a.index}] ({a.start_s:g}-{a.stop_s:g} s) on "
+                               "the same target")
+
+
+def _expectations(chk: _Checker, raw: Any) -> dict[str, dict[str, Any]]:
+    if not isinstance(raw, dict):
+        raise chk.fail("expect", raw, "a table of metric = { max = ..., min = ... }")
+    out: dict[str, dict[str, Any]] = {}
+    for name, bound in raw.items():
+        key = f"expect.{name}"
+        if name not in METRIC_DIRECTIONS:
+            raise chk.unknown(key, "the metrics " + ", ".join(METRIC_DIRECTIONS))
+        if isinstance(bound, bool):
+            out[name] = {"equals": bound}
+            continue
+        if not isinstance(bound, dict) or not bound or set(bound) - {"min", "max"}:
+            raise chk.fail(key, bound, "a table { min = number, max = number } (either or "
+                           "both), or true/false")
+        for side, v in bound.items():
+            chk.value(f"{key}.{side}", Field("float", None), v)
+        if "min" in bound and "max" in bound and bound["min"] > bound["max"]:
+            raise chk.fail(key, bound, "min <= max")
+        out[name] = {k: float(v) for k, v in bound.items()}
+    return out
+
+
+def scenarios_dir() -> Path:
+    """The folder of shipped scenarios."""
+    return Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def resolve_scenario_path(path: str | Path) -> Path:
+    """A path as given, or the name of a shipped scenario (``hold`` -> scenarios/hold.toml)."""
+    p = Path(path)
+    if p.suffix != ".toml" and not p.exists():
+        shipped = scenarios_dir() / f"{p.name}.toml"
+        if shipped.exists():
+            return shipped
+        names = ", ".join(sorted(f.stem for f in scenarios_dir().glob("*.toml")))
+        raise ScenarioError(f"{path}: no such file or shipped scenario; shipped: {names}")
+    return p

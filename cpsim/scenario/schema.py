@@ -1,0 +1,175 @@
+"""The scenario file format: every key, its type, unit, default and allowed values.
+
+This table is the single source of truth: the loader validates against it and
+``scenarios/README.md`` is generated from it (``python scripts/gen_scenario_doc.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a scenario table.
+
+    kind: "str", "float", "int", "bool", "floats" (list of numbers), "strs" (list of strings),
+      "path" (a file, relative to the scenario file), or "metric_bounds" (see [expect]).
+    """
+
+    kind: str
+    default: Any
+    unit: str = ""
+    doc: str = ""
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[Any, ...] | None = None
+    length: int | None = None
+    #: True for a lower bound that the value must exceed strictly.
+    exclusive_min: bool = False
+
+
+REQUIRED = object()  # sentinel default: the key must be given
+
+RUN = {
+    "name": Field("str", None, doc="Scenario name (defaults to the file's stem)."),
+    "description": Field("str", "", doc="One line shown by `cpsim list`."),
+    "duration_s": Field("float", 3.0, "s", "Simulated time.", min=0.0, max=600.0,
+                        exclusive_min=True),
+    "control_hz": Field("float", 1000.0, "Hz", "Control rate; its period must be a whole "
+                        "multiple of the physics step (1 ms).", min=1.0, max=1000.0),
+    "seed": Field("int", 0, doc="Seeds the one random generator of the run.", min=0),
+}
+
+POLICY = {
+    "source": Field("str", "reach", doc="Where the policy comes from: a built-in reach towards "
+                    "a grid target, a saved policy file, or a demonstration to fit.",
+                    choices=("reach", "file", "demo")),
+    "file": Field("path", None, doc="Policy JSON (source = \"file\") or demonstration CSV/NPZ "
+                  "(source = \"demo\"), relative to the scenario file."),
+    "arms": Field("strs", ["right"], doc="Arms driven by the built-in reach.",
+                  choices=("right", "left")),
+    "joints": Field("strs", None, doc="Joints the policy drives, in the policy's DOF order "
+                    "(default: SFE, SAA, HR, EB of each arm in `arms`)."),
+    "target": Field("floats", None, "cm", "Reaching-grid target (h, v): h to the robot's "
+                    "left, v up, each in {-40, -20, 0, 20, 40}; the built-in reach defaults to "
+                    "the centre (0, 0). Its goal comes from IK.", length=2, min=-40, max=40),
+    "target_xyz": Field("floats", None, "m", "Cartesian target of the right fingertip "
+                        "(world frame); its goal comes from IK.", length=3),
+    "goal": Field("floats", None, "rad", "Goal joint angles, one per driven joint (overrides "
+                  "the target)."),
+    "demo_duration_s": Field("float", 2.0, "s", "Duration of the built-in demonstration.",
+                             min=0.2, max=20.0),
+    "kind": Field("str", "cp2001", doc="Policy kind.", choices=("cp2001", "dmp")),
+    "n_basis": Field("int", 25, doc="Basis functions per DOF.", min=2, max=200),
+    "method": Field("str", "rls", doc="Fitting method.", choices=("rls", "lwr", "lsq")),
+    "time_scale": Field("float", 1.0, doc="Speed factor applied to the fitted policy.",
+                        min=0.05, max=20.0),
+}
+
+COUPLING = {
+    "enabled": Field("bool", True, doc="Feed the actual position back into the policy "
+                     "(eqs. 14-15)."),
+    "alpha_py": Field("float", 10.0, "1/s", "Position coupling gain of eq. 14.", min=0.0),
+    "alpha_pr": Field("float", 1000.0, "1/rad^2", "Phase-slowing gain of eq. 15.", min=0.0),
+}
+
+CONTROL = {
+    "omega_n": Field("float", 50.0, "rad/s", "Natural frequency of the tracking error.",
+                     min=0.0, max=500.0, exclusive_min=True),
+    "zeta": Field("float", 1.0, doc="Damping ratio of the tracking error.", min=0.0, max=10.0,
+                  exclusive_min=True),
+}
+
+MODEL = {
+    "mass_scale": Field("float", 1.0, doc="Link masses and inertias in MuJoCo only (model "
+                        "mismatch: the controller keeps the nominal model).", min=0.1, max=10.0),
+    "armature": Field("float", 0.0, "kg m^2", "Rotor inertia added to every joint in MuJoCo "
+                      "only.", min=0.0, max=10.0),
+    "damping_scale": Field("float", 1.0, doc="Joint damping in MuJoCo relative to the "
+                           "nominal damping the controller compensates.", min=0.0, max=100.0),
+    "torque_scale": Field("float", 1.0, doc="Actuator torque limits relative to the model's.",
+                          min=0.0, max=10.0, exclusive_min=True),
+}
+
+METRICS = {
+    "goal_tol_rad": Field("float", 0.02, "rad", "A joint has reached its goal when it stays "
+                          "this close to it.", min=0.0, exclusive_min=True),
+}
+
+# Perturbations: keys common to every kind, then per kind.
+PERTURBATION_COMMON = {
+    "kind": Field("str", REQUIRED, doc="Kind of perturbation.",
+                  choices=("hold", "joint_hold", "push", "obstacle", "goal_switch", "sensor",
+                           "actuator")),
+    "start_s": Field("float", 0.0, "s", "Onset.", min=0.0),
+    "stop_s": Field("float", None, "s", "End (default: end of the run); must follow start_s."),
+    "label": Field("str", None, doc="Name used in logs and plots (default: kind and index)."),
+}
+
+PERTURBATION_KINDS: dict[str, dict[str, Field]] = {
+    "hold": {
+        "body": Field("str", "r_hand", doc="Body welded in place at onset (seed Fig. 2)."),
+    },
+    "joint_hold": {
+        "joint": Field("str", REQUIRED, doc="Joint locked at its angle at onset."),
+    },
+    "push": {
+        "body": Field("str", "r_hand", doc="Body pushed."),
+        "force_n": Field("floats", [0.0, 0.0, 0.0], "N", "World-frame force.", length=3),
+        "torque_nm": Field("floats", [0.0, 0.0, 0.0], "N m", "World-frame torque.", length=3),
+    },
+    "obstacle": {
+        "shape": Field("str", "box", doc="Geom type.", choices=("box", "sphere", "capsule")),
+        "pos_m": Field("floats", REQUIRED, "m", "Centre, world frame.", length=3),
+        "size_m": Field("floats", [0.05, 0.05, 0.05], "m", "MuJoCo geom size (half-extents).",
+                        min=0.0, exclusive_min=True),
+    },
+    "goal_switch": {
+        "goal": Field("floats", None, "rad", "New goal joint angles, one per driven joint."),
+        "target": Field("floats", None, "cm", "New reaching-grid target (h, v).", length=2,
+                        min=-40, max=40),
+        "target_xyz": Field("floats", None, "m", "New Cartesian target (IK).", length=3),
+    },
+    "sensor": {
+        "noise_rad": Field("float", 0.0, "rad", "Std. dev. of Gaussian noise on the fed-back "
+                           "positions.", min=0.0),
+        "delay_s": Field("float", 0.0, "s", "Delay of the fed-back positions.", min=0.0,
+                         max=1.0),
+        "dropout": Field("float", 0.0, doc="Probability per tick that the reading is lost "
+                         "(the last one is held).", min=0.0, max=1.0),
+        "joints": Field("strs", None, doc="Affected driven joints (default: all driven)."),
+    },
+    "actuator": {
+        "joints": Field("strs", REQUIRED, doc="Affected joints."),
+        "strength": Field("float", 1.0, doc="Fraction of the commanded torque delivered.",
+                          min=0.0, max=1.0),
+        "torque_limit_nm": Field("float", None, "N m", "Lowered torque limit.", min=0.0),
+    },
+}
+
+TABLES: dict[str, dict[str, Field]] = {
+    "run": RUN,
+    "policy": POLICY,
+    "coupling": COUPLING,
+    "control": CONTROL,
+    "model": MODEL,
+    "metrics": METRICS,
+}
+
+#: Metrics that [expect] may bound, with the direction in which they get better.
+METRIC_DIRECTIONS: dict[str, str] = {
+    "tracking_rms_rad": "lower",
+    "tracking_max_rad": "lower",
+    "goal_error_rad": "lower",
+    "time_to_goal_s": "lower",
+    "peak_torque_nm": "lower",
+    "torque_rms_nm": "lower",
+    "saturation_fraction": "lower",
+    "phase_delay_s": "lower",
+    "hand_final_error_m": "lower",
+    "overshoot_rad": "lower",
+    "post_release_tracking_max_rad": "lower",
+    "diverged": "equal",
+}
