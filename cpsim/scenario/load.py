@@ -46,6 +46,10 @@ class _Checker:
         got = "missing" if value is REQUIRED else f"got {_fmt(value)}"
         return ScenarioError(f"{self.source}: {key}: {got}; allowed: {allowed}")
 
+    def problem(self, key: str, what: str, allowed: str) -> ScenarioError:
+        """An error about a combination of values rather than one value."""
+        return ScenarioError(f"{self.source}: {key}: {what}; allowed: {allowed}")
+
     def unknown(self, key: str, allowed: str) -> ScenarioError:
         return ScenarioError(f"{self.source}: {key}: unknown key; allowed: {allowed}")
 
@@ -136,10 +140,24 @@ class _Checker:
             if name in raw:
                 out[name] = self.value(path, spec, raw[name])
             elif spec.default is REQUIRED:
-                raise self.fail(path, REQUIRED, "a value: " + (spec.doc or spec.kind))
+                raise self.fail(path, REQUIRED, _describe(spec))
             else:
                 out[name] = spec.default
         return out
+
+
+_KIND_NOUNS = {"str": "a string", "path": "a file path", "bool": "true or false",
+               "float": "a number", "int": "an integer", "floats": "a list of numbers",
+               "strs": "a list of strings"}
+
+
+def _describe(spec: Field) -> str:
+    """What a field accepts, for 'missing' errors."""
+    noun = _KIND_NOUNS[spec.kind]
+    if spec.kind == "floats" and spec.length:
+        noun = f"a list of {spec.length} numbers"
+    unit = f" [{spec.unit}]" if spec.unit else ""
+    return f"{noun}{unit}: {spec.doc.rstrip('.').lower()}"
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -275,7 +293,7 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
         policy["joints"] = [j for arm in policy["arms"] for j in _reach_joints(arm)]
     given = [k for k in ("target", "target_xyz", "goal") if policy[k] is not None]
     if len(given) > 1:
-        raise chk.fail("policy", " and ".join(given), "at most one of target, target_xyz, goal")
+        raise chk.problem("policy", " and ".join(given), "at most one of target, target_xyz, goal")
     for i, j in enumerate(policy["joints"]):
         chk.name(f"policy.joints[{i}]", j, "joint")
     n_dof = len(policy["joints"])
@@ -317,8 +335,8 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
                                "start_s")
             given = [k for k in ("goal", "target", "target_xyz") if p[k] is not None]
             if len(given) != 1:
-                raise chk.fail(key, "a goal_switch with " + (" and ".join(given) or "no goal"),
-                               "exactly one of goal, target, target_xyz")
+                raise chk.problem(key, "a goal_switch with " + (" and ".join(given) or "no goal"),
+                                  "exactly one of goal, target, target_xyz")
             if p["goal"] is not None and len(p["goal"]) != n_dof:
                 raise chk.fail(f"{key}.goal", p["goal"], f"{n_dof} angles, one per driven "
                                "joint")
@@ -347,14 +365,14 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
                         raise chk.fail(f"{key}.joints[{j}]", name, "a driven joint: "
                                        + ", ".join(joints))
             if p["noise_rad"] == 0 and p["delay_s"] == 0 and p["dropout"] == 0:
-                raise chk.fail(key, "a sensor fault with no effect",
-                               "noise_rad, delay_s or dropout above 0")
+                raise chk.problem(key, "a sensor fault with no effect",
+                                  "noise_rad, delay_s or dropout above 0")
         if kind == "actuator":
             for j, name in enumerate(p["joints"]):
                 chk.name(f"{key}.joints[{j}]", name, "joint")
             if p["strength"] == 1.0 and p["torque_limit_nm"] is None:
-                raise chk.fail(key, "an actuator fault with no effect",
-                               "strength below 1 or a torque_limit_nm")
+                raise chk.problem(key, "an actuator fault with no effect",
+                                  "strength below 1 or a torque_limit_nm")
         label = p.pop("label") or f"{kind}{i}"
         out.append(Perturbation(kind=kind, start_s=start, stop_s=stop, label=label,
                                 params=p, index=i))
@@ -377,8 +395,8 @@ def _check_overlaps(chk: _Checker, perts: Sequence[Perturbation]) -> None:
         for b in perts[a_i + 1:]:
             ra = resource(a)
             if ra and ra == resource(b) and a.start_s < b.stop_s and b.start_s < a.stop_s:
-                raise chk.fail(f"perturbation[{b.index}]", f"{b.kind} from {b.start_s:g} to "
-                               f"{b.stop_s:g} s", f"a window that does not overlap "
+                raise chk.problem(f"perturbation[{b.index}]", f"{b.kind} from {b.start_s:g} to "
+                                  f"{b.stop_s:g} s", "a window that does not overlap "
                                f"perturbation[{a.index}] ({a.start_s:g}-{a.stop_s:g} s) on "
                                "the same target")
 
