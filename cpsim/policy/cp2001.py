@@ -1,0 +1,112 @@
+"""The control policy of Ijspeert et al. 2002 (kind ``cp2001``), eq. (1)-(8), (14)-(15).
+
+In shifted coordinates (start at 0, g = goal - start), per DOF:
+
+- v' = a_v (beta (g - y) - v)                                   (1)
+- y' = a_y (f(s) + 1) v + alpha_py (y~ - y),  f = sum Psi w / sum Psi   (8, 14)
+- rho' = a_r (1 - rho) / (1 + alpha_pr (y~ - y)^2),  rho = r / g       (4, 15)
+- s' = a_s (-s + (1 - s) b (1 - rho)^2)                          (4)
+
+with a_* = time_scale * alpha_*. Writing r in normalised form rho = r / g keeps g = 0 defined
+(the policy then stays at its start) and makes the phase independent of g.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from cpsim.errors import InputError
+from cpsim.policy import basis, learning
+from cpsim.policy import kernels as K
+from cpsim.policy.base import Policy
+from cpsim.policy.validate import reach_time
+
+#: Paper constants (Fig. 1) [1/s except beta, b].
+GAINS = {"alpha_v": 4.0, "alpha_y": 0.2, "alpha_r": 1.6, "alpha_s": 5.0, "beta": 5.0, "b": 15.0}
+#: Basis placement: first and last centre in s, and sigma as a multiple of the centre spacing.
+C_FIRST, C_LAST, WIDTH = 0.2, 0.92, 0.5
+#: s reached when the demo reaches its goal (the last centre, c_1); sets the fit's time scale.
+S_END = 0.2
+#: The demo has "reached its goal" once every DOF stays within this fraction of |g - y0|.
+REACH_TOL = 0.01
+#: A DOF with |g - y0| <= DEGENERATE_RTOL * range + DEGENERATE_ATOL counts as returning to start.
+DEGENERATE_RTOL, DEGENERATE_ATOL = 1e-3, 1e-9
+
+
+@dataclass(eq=False)
+class CP2001Policy(Policy):
+    """Policy of kind ``cp2001`` (see module docstring)."""
+
+    kind: ClassVar[str] = "cp2001"
+    GAINS: ClassVar[dict[str, float]] = GAINS
+    _kind_code: ClassVar[int] = 0
+
+    def _pack(self) -> None:
+        k, G = self.time_scale_, self.gains
+        self._P[:] = [
+            k * G["alpha_v"], k * G["alpha_y"], k * G["alpha_r"], k * G["alpha_s"],
+            G["beta"], G["b"], self.alpha_py_, self.alpha_pr_,
+        ]
+
+    def analytic_phase(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unperturbed (rho, s) at times t [s]: rho = 1 - exp(-a_r t), s from the phase table."""
+        G, k = self.gains, self.time_scale_
+        tk = k * np.asarray(t, dtype=float)
+        return 1.0 - np.exp(-G["alpha_r"] * tk), basis.cp2001_phase(tk, G["alpha_r"], G["alpha_s"], G["b"])
+
+    def lyapunov(self, r_tilde: np.ndarray, s: np.ndarray, g: float) -> np.ndarray:
+        """V of eq. (10) with the scaled gains; r_tilde = r - g (not normalised), s, g scalar."""
+        a_r, a_s, b = self._P[2], self._P[3], self._P[5]
+        return r_tilde**2 / (2 * a_r) + 2 * g**4 / (a_s * b**2) * s**2 + r_tilde**4 / (4 * a_r)
+
+
+def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAULT_RIDGE,
+               s_end=S_END, reach_tol=REACH_TOL, width=WIDTH, c_first=C_FIRST, c_last=C_LAST,
+               alpha_py=10.0, alpha_pr=1000.0, time_scale=None, backend="numba",
+               integrator="rk4", **gains: Any) -> CP2001Policy:
+    """Fit a cp2001 policy to a validated demo t (T,), y (T, n_dof) (see :func:`cpsim.policy.fit`)."""
+    unknown = set(gains) - set(GAINS)
+    if unknown:
+        raise InputError(
+            f"unknown parameter(s) {sorted(unknown)} for kind 'cp2001'; valid: "
+            f"{sorted(set(GAINS) | {'lam', 'ridge', 's_end', 'reach_tol', 'width', 'c_first', 'c_last', 'alpha_py', 'alpha_pr', 'time_scale', 'backend', 'integrator'})}"
+        )
+    G = {**GAINS, **{k: float(v) for k, v in gains.items()}}
+    y0, gl = y[0].copy(), y[-1].copy()
+    yr = y - y0
+    g = gl - y0
+    rng = yr.max(axis=0) - yr.min(axis=0)
+    bad = np.abs(g) <= DEGENERATE_RTOL * rng + DEGENERATE_ATOL
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise InputError(
+            f"cp2001 cannot represent DOF {j}: its start equals its goal "
+            f"(|goal - start| = {abs(g[j]):.3g} rad for a range of {rng[j]:.3g} rad). With "
+            "p = w*v the policy cannot move a DOF while v = 0 (the paper's footnote 1); "
+            "use kind='dmp', which can"
+        )
+    if not 0.0 < s_end < c_last:
+        raise InputError(f"s_end must be in (0, c_last={c_last}); got {s_end!r}")
+    tt = t - t[0]
+    if time_scale is None:
+        t_reach = reach_time(t, y, reach_tol)
+        time_scale = basis.cp2001_decay_time(s_end, G["alpha_r"], G["alpha_s"], G["b"]) / t_reach
+    k = float(time_scale)
+    c, sig = basis.cp2001_basis(n_basis, G["alpha_r"], G["alpha_s"], G["b"], c_first, c_last, width)
+    yd = np.gradient(yr, tt, axis=0, edge_order=2)
+    vel = K.velocity_from_demo_numba if backend == "numba" else K.velocity_from_demo_numpy
+    v = vel(np.ascontiguousarray(tt), np.ascontiguousarray(yr), g, k * G["alpha_v"], G["beta"])
+    s = basis.cp2001_phase(k * tt, G["alpha_r"], G["alpha_s"], G["b"])
+    psi = np.exp(-0.5 * (s[:, None] - c[None, :]) ** 2 / sig[None, :] ** 2)
+    target = yd / (k * G["alpha_y"]) - v
+    fixed = np.zeros(n_basis, dtype=bool)
+    fixed[0] = True  # w_1 = 0 so that alpha_inf = alpha_y (seed §3)
+    W = learning.solve(method, psi, v, target, fixed, lam=lam, ridge=ridge, backend=backend)
+    return CP2001Policy(
+        weights_=W, start=y0, goal=gl, centers=c, widths=sig, time_scale_=k,
+        duration=float(tt[-1]), gains=G, alpha_py_=alpha_py, alpha_pr_=alpha_pr,
+        integrator_=integrator, backend=backend, info={"method": method, "lam": lam},
+    )

@@ -1,0 +1,453 @@
+"""Numerical kernels of both policy kinds: pure numpy functions and their numba twins.
+
+Every kernel works on one packed state buffer ``S`` of shape ``(N_ROWS, n_dof)`` so that a
+compiled call unboxes few arrays (the call overhead, not the maths, dominates a 4-DOF step):
+
+====  =====================  ==========================
+row   cp2001                 dmp
+====  =====================  ==========================
+0     v   (eq. 1)            z  (scaled velocity)
+1     y   (shifted plan)     y  (shifted plan)
+2     rho = r / g (eq. 4)    x  (exponential phase)
+3     s   (eq. 4)            unused
+4     f(s) at current s      f(x) at current x
+5     df/ds at current s     df/dx at current x
+6     g   (goal - start)     g  (goal - start)
+7     start (absolute)       start (absolute)
+8     unused                 A  (forcing amplitude)
+9-11  y, yd, ydd output (absolute position)
+====  =====================  ==========================
+
+``P`` packs the scalar gains, already multiplied by the time scale:
+cp2001 ``[a_v, a_y, a_r, a_s, beta, b, a_py, a_pr]``; dmp ``[k, a_z, beta_z, a_x, a_py, a_pr, 0, 0]``.
+``CH`` is ``(2, n_basis)``: centres and ``h = 1 / (2 sigma^2)``. ``W`` is ``(n_dof, n_basis)``.
+``Q`` is a ``(4, 2 n_basis + 2)`` scratch cache of basis terms (see :func:`new_cache`).
+
+Integrators: ``EULER`` (explicit, order 1) and ``RK4`` (classical, order 4). Either takes the
+state at t to t + dt using the phase at t; the actual position ``ya`` is held over the step.
+The derivative outputs are those of the new state; the derivative of the coupling term in
+the acceleration is dropped because the policy does not know the actual velocity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Integrator codes passed to the kernels.
+EULER, RK4 = 0, 1
+#: Integrator names accepted by the public API, mapped to codes.
+INTEGRATORS = {"euler": EULER, "rk4": RK4}
+#: Rows of the packed state buffer (see the module docstring).
+N_ROWS = 12
+R_V, R_Y, R_RHO, R_S, R_F, R_DF, R_G, R_START, R_AMP, R_OY, R_OYD, R_OYDD = range(12)
+
+
+# --------------------------------------------------------------------------- numpy twins
+def basis_numpy(s: np.ndarray, W: np.ndarray, CH: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised basis mixture f(s) = sum Psi_i w_i / sum Psi_i (eq. 5, 7) and df/ds, per DOF.
+
+    s: (n_dof,) phase; W: (n_dof, n_basis); CH: (2, n_basis). Returns two (n_dof,) arrays.
+    """
+    d = s[:, None] - CH[0][None, :]
+    a = CH[1][None, :] * d * d
+    psi = np.exp(-(a - a.min(axis=1, keepdims=True)))
+    dpsi = -2.0 * CH[1][None, :] * d * psi
+    sp = psi.sum(axis=1)
+    f = (psi * W).sum(axis=1) / sp
+    df = ((dpsi * W).sum(axis=1) - f * dpsi.sum(axis=1)) / sp
+    return f, df
+
+
+def _cp_rhs_numpy(v, y, rho, s, f, df, g, e, P):
+    a_v, a_y, a_r, a_s, beta, b, a_py, a_pr = P[:8]
+    dv = a_v * (beta * (g - y) - v)
+    dy = a_y * (f + 1.0) * v + a_py * e
+    drho = a_r * (1.0 - rho) / (1.0 + a_pr * e * e)
+    q = 1.0 - rho
+    ds = a_s * (-s + (1.0 - s) * b * q * q)
+    return dv, dy, drho, ds
+
+
+def _dmp_rhs_numpy(z, y, x, f, g, amp, e, P):
+    k, a_z, b_z, a_x, a_py, a_pr = P[:6]
+    dz = k * (a_z * (b_z * (g - y) - z) + amp * f * x)
+    dy = k * z + a_py * e
+    dx = -a_x * x / (1.0 + a_pr * e * e)
+    return dz, dy, dx
+
+
+def _outputs_numpy(kind: int, S, W, CH, Q, P, ya, coupled):
+    """Evaluate f, df at the current phase and write the output rows (in place)."""
+    if kind == 0:
+        f, df = basis_numpy(S[R_S], W, CH)
+    else:
+        f, df = basis_numpy(S[R_RHO], W, CH)
+    S[R_F] = f
+    S[R_DF] = df
+    e = (ya - S[R_START] - S[R_Y]) if coupled else np.zeros_like(S[R_Y])
+    if kind == 0:
+        v, y, rho, s, g = S[R_V], S[R_Y], S[R_RHO], S[R_S], S[R_G]
+        dv, dy, drho, ds = _cp_rhs_numpy(v, y, rho, s, f, df, g, e, P)
+        ydd = P[1] * (df * ds * v + (f + 1.0) * dv)
+    else:
+        z, y, x, g, amp = S[R_V], S[R_Y], S[R_RHO], S[R_G], S[R_AMP]
+        dz, dy, dx = _dmp_rhs_numpy(z, y, x, f, g, amp, e, P)
+        ydd = P[0] * dz
+    S[R_OY] = S[R_START] + S[R_Y]
+    S[R_OYD] = dy
+    S[R_OYDD] = ydd
+
+
+def step_numpy(kind: int, S, W, CH, Q, P, dt: float, ya, coupled: int, method: int) -> None:
+    """Pure-numpy twin of :func:`step_numba`: advance S by dt in place (kind 0 cp2001, 1 dmp)."""
+    e = (ya - S[R_START] - S[R_Y]) if coupled else np.zeros_like(S[R_Y])
+    if kind == 0:
+        g = S[R_G]
+
+        def rhs(v, y, rho, s, f=None, df=None):
+            if f is None:
+                f, df = basis_numpy(s, W, CH)
+            ee = (ya - S[R_START] - y) if coupled else e
+            return _cp_rhs_numpy(v, y, rho, s, f, df, g, ee, P)
+
+        X = [S[R_V].copy(), S[R_Y].copy(), S[R_RHO].copy(), S[R_S].copy()]
+        k1 = rhs(*X, S[R_F], S[R_DF])
+        if method == EULER:
+            new = [X[i] + dt * k1[i] for i in range(4)]
+        else:
+            k2 = rhs(*[X[i] + 0.5 * dt * k1[i] for i in range(4)])
+            k3 = rhs(*[X[i] + 0.5 * dt * k2[i] for i in range(4)])
+            k4 = rhs(*[X[i] + dt * k3[i] for i in range(4)])
+            new = [X[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(4)]
+        S[R_V], S[R_Y], S[R_RHO], S[R_S] = new
+    else:
+        g, amp = S[R_G], S[R_AMP]
+
+        def rhs(z, y, x, f=None):
+            if f is None:
+                f, _ = basis_numpy(x, W, CH)
+            ee = (ya - S[R_START] - y) if coupled else e
+            return _dmp_rhs_numpy(z, y, x, f, g, amp, ee, P)
+
+        X = [S[R_V].copy(), S[R_Y].copy(), S[R_RHO].copy()]
+        k1 = rhs(*X, S[R_F])
+        if method == EULER:
+            new = [X[i] + dt * k1[i] for i in range(3)]
+        else:
+            k2 = rhs(*[X[i] + 0.5 * dt * k1[i] for i in range(3)])
+            k3 = rhs(*[X[i] + 0.5 * dt * k2[i] for i in range(3)])
+            k4 = rhs(*[X[i] + dt * k3[i] for i in range(3)])
+            new = [X[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(3)]
+        S[R_V], S[R_Y], S[R_RHO] = new
+    _outputs_numpy(kind, S, W, CH, Q, P, ya, coupled)
+
+
+def rollout_numpy(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
+    """Pure-numpy twin of :func:`rollout_numba`: fill (n_steps + 1, n_dof) outputs, uncoupled."""
+    ya = np.zeros(S.shape[1])
+    _outputs_numpy(kind, S, W, CH, Q, P, ya, 0)
+    for i in range(n_steps + 1):
+        if i > 0:
+            step_numpy(kind, S, W, CH, Q, P, dt, ya, 0, method)
+        Y[i] = S[R_OY]
+        YD[i] = S[R_OYD]
+        YDD[i] = S[R_OYDD]
+        if kind == 0:
+            R[i] = S[R_RHO]
+            SS[i] = S[R_S]
+        else:
+            R[i] = 1.0 - S[R_RHO]
+            SS[i] = S[R_RHO]
+
+
+def velocity_from_demo_numpy(t, y, g, a_v, beta):
+    """v of eq. (1) driven by the demo y, exact for y linear between samples.
+
+    t: (T,) s; y: (T, n_dof) shifted demo; g: (n_dof,). Returns v (T, n_dof) with v[0] = 0.
+    """
+    T = t.shape[0]
+    v = np.zeros_like(y)
+    for k in range(T - 1):
+        h = t[k + 1] - t[k]
+        E = math.exp(-a_v * h)
+        m = (y[k + 1] - y[k]) / h
+        v[k + 1] = E * v[k] + beta * (g - y[k]) * (1.0 - E) - beta * m * (h - (1.0 - E) / a_v)
+    return v
+
+
+def rls_numpy(psi, u, target, lam, p0, w_fixed, min_weight):
+    """Weighted RLS with forgetting factor (eq. 16, denominator lambda/Psi_i + u^2 P_i).
+
+    Per basis i: P <- (P - (P u)^2 / (lambda/Psi_i + u^2 P)) / lambda = P / (lambda + Psi_i u^2 P)
+    (same value, no cancellation when P_0 is large) and w <- w + Psi_i P u (target - w u), the
+    weighted-RLS gain (Schaal & Atkeson's RFWR), which makes lambda = 1 equal to batch LWR.
+
+    psi: (T, N) basis activations; u: (T, n_dof) input; target: (T, n_dof).
+    w_fixed: (N,) bool, weights held at 0. Updates with Psi_i u^2 < min_weight are skipped
+    (no information, and forgetting alone would inflate P). Returns W (n_dof, N).
+    """
+    T, N = psi.shape
+    n = u.shape[1]
+    W = np.zeros((n, N))
+    Pm = np.full((n, N), p0)
+    free = ~w_fixed
+    for k in range(T):
+        ps = psi[k][None, :]
+        uk = u[k][:, None]
+        upd = (ps * uk * uk >= min_weight) & free[None, :]
+        safe = np.where(upd, ps, 1.0)
+        # (P - (P u)^2 / (lam/Psi + u^2 P)) / lam, in the cancellation-free form
+        Pn = Pm / (lam + safe * uk * uk * Pm)
+        Pm = np.where(upd, Pn, Pm)
+        e = target[k][:, None] - W * uk
+        W = np.where(upd, W + safe * Pm * uk * e, W)
+    return W
+
+
+def new_cache(n_basis: int) -> np.ndarray:
+    """Scratch cache of basis terms for the numba kernels: 4 slots, keys start as NaN (miss)."""
+    Q = np.zeros((4, 2 * n_basis + 2))
+    Q[:, 0] = np.nan
+    return Q
+
+
+# --------------------------------------------------------------------------- numba twins
+#: Basis terms whose exponent exceeds the smallest one by more than this are skipped:
+#: exp(-40) ~ 4e-18 is below rounding of the normalised mixture, so the result is unchanged.
+SKIP_EXPONENT = 40.0
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_slot(s, CH, Q, slot):
+    """Normalised basis terms at s into Q[slot]: key s, phi_i (N), chi_i = dPsi_i/sum Psi (N), sum chi."""
+    N = CH.shape[1]
+    amin = 1e300
+    for i in range(N):
+        d = s - CH[0, i]
+        a = CH[1, i] * d * d
+        if a < amin:
+            amin = a
+    sp = 0.0
+    for i in range(N):
+        d = s - CH[0, i]
+        a = CH[1, i] * d * d - amin
+        if a > SKIP_EXPONENT:
+            Q[slot, 1 + i] = 0.0
+            Q[slot, 1 + N + i] = 0.0
+        else:
+            p = math.exp(-a)
+            sp += p
+            Q[slot, 1 + i] = p
+            Q[slot, 1 + N + i] = -2.0 * CH[1, i] * d * p
+    inv = 1.0 / sp
+    sx = 0.0
+    for i in range(N):
+        Q[slot, 1 + i] *= inv
+        c = Q[slot, 1 + N + i] * inv
+        Q[slot, 1 + N + i] = c
+        sx += c
+    Q[slot, 1 + 2 * N] = sx
+    Q[slot, 0] = s
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _basis1(s, W, j, CH, Q, slot):
+    """f(s) and df/ds for DOF j; the basis terms are cached per slot, keyed by s, so DOFs that
+    share a phase (always, without coupling) pay for the exponentials once."""
+    if Q[slot, 0] != s:
+        _fill_slot(s, CH, Q, slot)
+    N = CH.shape[1]
+    f = 0.0
+    dfa = 0.0
+    for i in range(N):
+        w = W[j, i]
+        f += Q[slot, 1 + i] * w
+        dfa += Q[slot, 1 + N + i] * w
+    return f, dfa - f * Q[slot, 1 + 2 * N]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _cp_rhs1(v, y, rho, s, f, g, e, P):
+    dv = P[0] * (P[4] * (g - y) - v)
+    dy = P[1] * (f + 1.0) * v + P[6] * e
+    drho = P[2] * (1.0 - rho) / (1.0 + P[7] * e * e)
+    q = 1.0 - rho
+    ds = P[3] * (-s + (1.0 - s) * P[5] * q * q)
+    return dv, dy, drho, ds
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _dmp_rhs1(z, y, x, f, g, amp, e, P):
+    dz = P[0] * (P[1] * (P[2] * (g - y) - z) + amp * f * x)
+    dy = P[0] * z + P[4] * e
+    dx = -P[3] * x / (1.0 + P[5] * e * e)
+    return dz, dy, dx
+
+
+@njit(cache=True, error_model="numpy")
+def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
+    g = S[R_G, j]
+    st = S[R_START, j]
+    if kind == 0:
+        v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
+        e = (ya[j] - st - y) if coupled else 0.0
+        k1v, k1y, k1r, k1s = _cp_rhs1(v, y, rho, s, S[R_F, j], g, e, P)
+        if method == EULER:
+            v += dt * k1v
+            y += dt * k1y
+            rho += dt * k1r
+            s += dt * k1s
+        else:
+            h = 0.5 * dt
+            y2 = y + h * k1y
+            s2 = s + h * k1s
+            f2, _ = _basis1(s2, W, j, CH, Q, 0)
+            e = (ya[j] - st - y2) if coupled else 0.0
+            k2v, k2y, k2r, k2s = _cp_rhs1(v + h * k1v, y2, rho + h * k1r, s2, f2, g, e, P)
+            y3 = y + h * k2y
+            s3 = s + h * k2s
+            f3, _ = _basis1(s3, W, j, CH, Q, 1)
+            e = (ya[j] - st - y3) if coupled else 0.0
+            k3v, k3y, k3r, k3s = _cp_rhs1(v + h * k2v, y3, rho + h * k2r, s3, f3, g, e, P)
+            y4 = y + dt * k3y
+            s4 = s + dt * k3s
+            f4, _ = _basis1(s4, W, j, CH, Q, 2)
+            e = (ya[j] - st - y4) if coupled else 0.0
+            k4v, k4y, k4r, k4s = _cp_rhs1(v + dt * k3v, y4, rho + dt * k3r, s4, f4, g, e, P)
+            c = dt / 6.0
+            v += c * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            y += c * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            rho += c * (k1r + 2.0 * k2r + 2.0 * k3r + k4r)
+            s += c * (k1s + 2.0 * k2s + 2.0 * k3s + k4s)
+        S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j] = v, y, rho, s
+    else:
+        amp = S[R_AMP, j]
+        z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
+        e = (ya[j] - st - y) if coupled else 0.0
+        k1z, k1y, k1x = _dmp_rhs1(z, y, x, S[R_F, j], g, amp, e, P)
+        if method == EULER:
+            z += dt * k1z
+            y += dt * k1y
+            x += dt * k1x
+        else:
+            h = 0.5 * dt
+            y2 = y + h * k1y
+            x2 = x + h * k1x
+            f2, _ = _basis1(x2, W, j, CH, Q, 0)
+            e = (ya[j] - st - y2) if coupled else 0.0
+            k2z, k2y, k2x = _dmp_rhs1(z + h * k1z, y2, x2, f2, g, amp, e, P)
+            y3 = y + h * k2y
+            x3 = x + h * k2x
+            f3, _ = _basis1(x3, W, j, CH, Q, 1)
+            e = (ya[j] - st - y3) if coupled else 0.0
+            k3z, k3y, k3x = _dmp_rhs1(z + h * k2z, y3, x3, f3, g, amp, e, P)
+            y4 = y + dt * k3y
+            x4 = x + dt * k3x
+            f4, _ = _basis1(x4, W, j, CH, Q, 2)
+            e = (ya[j] - st - y4) if coupled else 0.0
+            k4z, k4y, k4x = _dmp_rhs1(z + dt * k3z, y4, x4, f4, g, amp, e, P)
+            c = dt / 6.0
+            z += c * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+            y += c * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            x += c * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+        S[R_V, j], S[R_Y, j], S[R_RHO, j] = z, y, x
+
+
+@njit(cache=True, error_model="numpy")
+def _outputs1(kind, S, W, CH, Q, P, ya, coupled, j):
+    g = S[R_G, j]
+    st = S[R_START, j]
+    y = S[R_Y, j]
+    e = (ya[j] - st - y) if coupled else 0.0
+    if kind == 0:
+        v, rho, s = S[R_V, j], S[R_RHO, j], S[R_S, j]
+        f, df = _basis1(s, W, j, CH, Q, 3)
+        dv, dy, drho, ds = _cp_rhs1(v, y, rho, s, f, g, e, P)
+        ydd = P[1] * (df * ds * v + (f + 1.0) * dv)
+    else:
+        z, x = S[R_V, j], S[R_RHO, j]
+        f, df = _basis1(x, W, j, CH, Q, 3)
+        dz, dy, dx = _dmp_rhs1(z, y, x, f, g, S[R_AMP, j], e, P)
+        ydd = P[0] * dz
+    S[R_F, j] = f
+    S[R_DF, j] = df
+    S[R_OY, j] = st + y
+    S[R_OYD, j] = dy
+    S[R_OYDD, j] = ydd
+
+
+@njit(cache=True, error_model="numpy")
+def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset)."""
+    for j in range(S.shape[1]):
+        _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+
+
+@njit(cache=True, error_model="numpy")
+def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
+    """Advance the packed state S by dt in place and write the outputs (see module docstring)."""
+    for j in range(S.shape[1]):
+        _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j)
+        _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+
+
+@njit(cache=True, error_model="numpy")
+def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
+    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start."""
+    n = S.shape[1]
+    ya = np.zeros(n)
+    for j in range(n):
+        _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
+    for i in range(n_steps + 1):
+        for j in range(n):
+            if i > 0:
+                _step1(kind, S, W, CH, Q, P, dt, ya, 0, method, j)
+                _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
+            Y[i, j] = S[R_OY, j]
+            YD[i, j] = S[R_OYD, j]
+            YDD[i, j] = S[R_OYDD, j]
+            if kind == 0:
+                R[i, j] = S[R_RHO, j]
+                SS[i, j] = S[R_S, j]
+            else:
+                R[i, j] = 1.0 - S[R_RHO, j]
+                SS[i, j] = S[R_RHO, j]
+
+
+@njit(cache=True, error_model="numpy")
+def velocity_from_demo_numba(t, y, g, a_v, beta):
+    """Numba twin of :func:`velocity_from_demo_numpy`."""
+    T, n = y.shape
+    v = np.zeros((T, n))
+    for k in range(T - 1):
+        h = t[k + 1] - t[k]
+        E = math.exp(-a_v * h)
+        c2 = h - (1.0 - E) / a_v
+        for j in range(n):
+            m = (y[k + 1, j] - y[k, j]) / h
+            v[k + 1, j] = E * v[k, j] + beta * (g[j] - y[k, j]) * (1.0 - E) - beta * m * c2
+    return v
+
+
+@njit(cache=True, error_model="numpy")
+def rls_numba(psi, u, target, lam, p0, w_fixed, min_weight):
+    """Numba twin of :func:`rls_numpy`."""
+    T, N = psi.shape
+    n = u.shape[1]
+    W = np.zeros((n, N))
+    Pm = np.full((n, N), p0)
+    for k in range(T):
+        for j in range(n):
+            uk = u[k, j]
+            for i in range(N):
+                ps = psi[k, i]
+                if w_fixed[i] or ps * uk * uk < min_weight:
+                    continue
+                p = Pm[j, i]
+                p = p / (lam + ps * uk * uk * p)
+                Pm[j, i] = p
+                W[j, i] = W[j, i] + ps * p * uk * (target[k, j] - W[j, i] * uk)
+    return W
