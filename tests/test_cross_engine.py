@@ -1,0 +1,99 @@
+"""MuJoCo and Pinocchio agree on the same db.xml (100 random states, relative error <= 1e-9)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from cpsim import constants as C
+from cpsim.robot import load_robot
+
+N_STATES = 100
+RTOL = 1e-9
+
+
+def rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-12))
+
+
+@pytest.fixture(scope="module")
+def states():
+    robot = load_robot()
+    m, d = robot.mj_model, robot.mj_data
+    # Pure rigid-body dynamics: no contacts, no limit constraints in mj_inverse/qfrc_bias.
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    rng = np.random.default_rng(20261212)
+    out = []
+    for _ in range(N_STATES):
+        q = rng.uniform(robot.lower, robot.upper)
+        v = rng.normal(scale=2.0, size=30)
+        a = rng.normal(scale=10.0, size=30)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(m, d)
+        full_m = np.zeros((30, 30))
+        mujoco.mj_fullM(m, d, full_m)
+        bias = d.qfrc_bias.copy()
+        sites = {s: d.site(s).xpos.copy() for s in C.SITES}
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        grav = d.qfrc_bias.copy()
+        d.qvel[:], d.qacc[:] = v, a
+        mujoco.mj_inverse(m, d)
+        out.append((q, v, a, full_m, bias, grav, d.qfrc_inverse.copy(), sites))
+    return robot, out
+
+
+def test_mass_matrix_crba_vs_mj_fullM(states):
+    robot, data = states
+    pm, pd = robot.pin_model, robot.pin_data
+    worst = 0.0
+    for q, _, _, full_m, *_ in data:
+        mp = pin.crba(pm, pd, q)
+        mp = np.triu(mp) + np.triu(mp, 1).T
+        worst = max(worst, rel(mp, full_m))
+    assert worst <= RTOL
+
+
+def test_bias_forces_and_gravity(states):
+    robot, data = states
+    pm, pd = robot.pin_model, robot.pin_data
+    worst_b = worst_g = 0.0
+    for q, v, _, _, bias, grav, _, _ in data:
+        worst_b = max(worst_b, rel(pin.rnea(pm, pd, q, v, np.zeros(30)), bias))
+        worst_g = max(worst_g, rel(pin.computeGeneralizedGravity(pm, pd, q), grav))
+        worst_g = max(worst_g, rel(pin.rnea(pm, pd, q, np.zeros(30), np.zeros(30)), grav))
+    assert worst_b <= RTOL
+    assert worst_g <= RTOL
+
+
+def test_inverse_dynamics_rnea_plus_damping_vs_mj_inverse(states):
+    robot, data = states
+    pm, pd = robot.pin_model, robot.pin_data
+    worst = 0.0
+    for q, v, a, _, _, _, tau_mj, _ in data:
+        worst = max(worst, rel(pin.rnea(pm, pd, q, v, a) + robot.damping * v, tau_mj))
+    assert worst <= RTOL
+    # Without the damping term the two disagree: the controller must add it.
+    q, v, a, *_, tau_mj, _ = data[0]
+    assert rel(pin.rnea(pm, pd, q, v, a), tau_mj) > 1e-6
+
+
+def test_world_positions_of_sites(states):
+    robot, data = states
+    pm, pd = robot.pin_model, robot.pin_data
+    worst = 0.0
+    for q, *_, sites in data:
+        pin.framesForwardKinematics(pm, pd, q)
+        for name, xpos in sites.items():
+            worst = max(worst, rel(pd.oMf[robot.frame_id(name)].translation, xpos))
+    assert worst <= RTOL
+
+
+def test_pelvis_root_pose_is_reapplied():
+    robot = load_robot()
+    pin.framesForwardKinematics(robot.pin_model, robot.pin_data, robot.home_q)
+    pelvis = robot.pin_data.oMf[robot.pin_model.getFrameId(C.PELVIS)].translation
+    np.testing.assert_allclose(pelvis, robot.mj_data.body(C.PELVIS).xpos, atol=1e-12)
+    assert pelvis[2] > 0.9

@@ -1,0 +1,77 @@
+"""Inverse kinematics: the 25 reaching targets with the four reach joints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cpsim import constants as C
+from cpsim.errors import InputError, ModelError
+from cpsim.ik import solve_ik
+from cpsim.robot import load_robot
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+def test_reach_targets_grid(robot):
+    labels, points = robot.reach_targets()
+    assert labels.shape == (25, 2) and points.shape == (25, 3)
+    shoulder = robot.site_position_pin(C.R_SHOULDER, robot.home_q)
+    np.testing.assert_allclose(points[:, 0], shoulder[0] + 0.65)
+    np.testing.assert_allclose(labels[0], (-40, -40))
+    np.testing.assert_allclose(labels[4], (40, -40))
+    np.testing.assert_allclose(labels[24], (40, 40))
+    np.testing.assert_allclose(points[12], shoulder + (0.65, 0, 0), atol=1e-12)
+    np.testing.assert_allclose(points[:, 1:] - shoulder[1:], labels / 100.0, atol=1e-12)
+    far = np.linalg.norm(points - shoulder, axis=1).max()
+    assert 0.86 < far < 0.87
+
+
+@pytest.mark.parametrize("posture_weight", [0.0, 1e-2])
+def test_all_25_targets_within_1mm_with_four_joints(robot, posture_weight):
+    idx = robot.joint_indices(C.REACH_JOINTS)
+    others = np.setdiff1d(np.arange(30), idx)
+    _, points = robot.reach_targets()
+    for p in points:
+        res = solve_ik(robot, C.R_FINGERTIP, p, C.REACH_JOINTS, posture_weight=posture_weight)
+        assert res.converged and res.error_m <= 1e-3, (p, res.error_m)
+        assert np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper)
+        np.testing.assert_array_equal(res.q[others], robot.home_q[others])
+        # Independent check in MuJoCo.
+        robot.set_state(res.q)
+        assert np.linalg.norm(robot.mj_data.site(C.R_FINGERTIP).xpos - p) <= 1e-3
+
+
+def test_limits_are_respected_for_an_unreachable_target(robot):
+    shoulder = robot.site_position_pin(C.R_SHOULDER, robot.home_q)
+    far = shoulder + np.array([2.0, 0.0, 0.0])
+    res = solve_ik(robot, C.R_FINGERTIP, far, C.REACH_JOINTS)
+    assert not res.converged
+    assert np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper)
+    # Best effort: arm stretched towards it (elbow straight, on its limit).
+    assert res.error_m == pytest.approx(2.0 - 0.899, abs=0.01)
+    assert res.q[robot.joint_index("R_EB")] < 1e-3
+
+
+def test_posture_weight_picks_the_solution_near_the_posture(robot):
+    _, points = robot.reach_targets()
+    idx = robot.joint_indices(C.REACH_JOINTS)
+    pref = robot.home_q.copy()
+    pref[robot.joint_index("R_HR")] = 0.5
+    res = solve_ik(robot, C.R_FINGERTIP, points[0], C.REACH_JOINTS, posture=pref,
+                   posture_weight=1e-2)
+    plain = solve_ik(robot, C.R_FINGERTIP, points[0], C.REACH_JOINTS, posture_weight=1e-2)
+    assert res.error_m <= 1e-4
+    assert np.linalg.norm(res.q[idx] - pref[idx]) < np.linalg.norm(plain.q[idx] - pref[idx])
+
+
+def test_errors_name_the_valid_choices(robot):
+    with pytest.raises(ModelError, match=r"unknown site 'tip'.*r_fingertip_site"):
+        solve_ik(robot, "tip", [0.5, 0, 1.5], C.REACH_JOINTS)
+    with pytest.raises(ModelError, match=r"unknown joint 'R_ELB'"):
+        solve_ik(robot, C.R_FINGERTIP, [0.5, 0, 1.5], ["R_ELB"])
+    with pytest.raises(InputError, match="target_xyz"):
+        solve_ik(robot, C.R_FINGERTIP, [0.5, np.nan, 1.5], C.REACH_JOINTS)
