@@ -95,7 +95,7 @@
 
   <worldbody>
     <body name="pelvis" childclass="db" pos="0 0 1.04791">
-      <inertial pos="0 0 0.0650252" mass="8.936" diaginertia="0.0760025 0.0946836 0.0862583"/>
+      <inertial pos="0 0 0.0650252" mass="8.936" diaginertia="0.0946836 0.0760025 0.0862583"/>
       <geom class="visual" type="box" size="0.1 0.161091 0.103688" pos="0 0 0.0836875"/>
       <geom class="collision" type="box" size="0.1 0.161091 0.103688" pos="0 0 0.0836875"/>
       <body name="torso_fe" pos="0 0 0.167375">
@@ -107,7 +107,7 @@
           <joint name="B_TAA" class="B_TAA" axis="1 0 0"/>
           <geom class="visual_joint" size="0.06"/>
           <body name="torso">
-            <inertial pos="0 0 0.25902" mass="25.232" diaginertia="0.603522 0.817721 0.379866"/>
+            <inertial pos="0 0 0.25902" mass="25.232" diaginertia="0.817721 0.603522 0.379866"/>
             <joint name="B_TR" class="B_TR" axis="0 0 1"/>
             <geom class="visual" type="box" size="0.12 0.181034 0.262837" pos="0 0 0.262837"/>
             <geom class="collision" type="box" size="0.12 0.181034 0.262837" pos="0 0 0.262837"/>
@@ -120,7 +120,7 @@
                 <joint name="B_HT" class="B_HT" axis="1 0 0"/>
                 <geom class="visual_joint" size="0.04"/>
                 <body name="head">
-                  <inertial pos="0 0 0.112284" mass="5.292" diaginertia="0.0582523 0.0539951 0.0401094"/>
+                  <inertial pos="0 0 0.112284" mass="5.292" diaginertia="0.0539951 0.0582523 0.0401094"/>
                   <joint name="B_HR" class="B_HR" axis="0 0 1"/>
                   <geom class="visual" type="capsule" size="0.055" fromto="0 0 0 0 0 0.0689259"/>
                   <geom class="visual" type="ellipsoid" size="0.1 0.085 0.12" pos="0.02 0 0.159035"/>
@@ -162,12 +162,12 @@
                 <joint name="R_SAA" class="SAA" axis="-1 0 0"/>
                 <geom class="visual_joint" size="0.05"/>
                 <body name="r_upper_arm">
-                  <inertial pos="0 0 -0.201729" mass="1.868" diaginertia="0.0165107 0.0185332 0.00569606"/>
+                  <inertial pos="0 0 -0.201729" mass="1.868" diaginertia="0.0185332 0.0165107 0.00569606"/>
                   <joint name="R_HR" class="HR" axis="0 0 -1"/>
                   <geom class="visual" type="capsule" size="0.045" fromto="0 0 -0.04 0 0 -0.319496"/>
                   <geom class="collision" type="capsule" size="0.045" fromto="0 0 -0.04 0 0 -0.319496"/>
                   <body name="r_forearm" pos="0 0 -0.349496">
-                    <inertial pos="0 0 -0.152596" mass="1.196" diaginertia="0.00934791 0.0101401 0.00194892"/>
+                    <inertial pos="0 0 -0.152596" mass="1.196" diaginertia="0.0101401 0.00934791 0.00194892"/>
                     <joint name="R_EB" class="EB" axis="0 -1 0"/>
                     <geom class="visual_joint" size="0.045"/>
                     <geom class="visual" type="capsule" size="0.037" fromto="0 0 -0.02 0 0 -0.313615"/>
@@ -181,7 +181,7 @@
                         <joint name="R_WFE" class="WFE" axis="1 0 0"/>
                         <geom class="visual_joint" size="0.03"/>
                         <body name="r_hand">
-                          <inertial pos="0 0 -0.0782286" mass="0.488" diaginertia="0.00125931 0.00188719 0.000769459"/>
+                          <inertial pos="0 0 -0.0782286" mass="0.488" diaginertia="0.00188719 0.00125931 0.000769459"/>
                           <joint name="R_WAA" class="WAA" axis="0 -1 0"/>
                           <geom class="visual" type="box" size="0.045 0.015 0.0545118" pos="0 0 -0.0545118"/>
                           <geom class="visual" type="box" size="0.04 0.01 0.0534882" pos="0 0 -0.162512"/>
@@ -206,12 +206,12 @@
                 <joint name="L_SAA" class="SAA" axis="1 0 0"/>
                 <geom class="visual_joint" size="0.05"/>
                 <body name="l_upper_arm">
-                  <inertial pos="0 0 -0.201729" mass="1.868" diaginertia="0.0165107 0.0185332 0.00569606"/>
+                  <inertial pos="0 0 -0.201729" mass="1.868" diaginertia="0.0185332 0.0165107 0.00569606"/>
                   <joint name="L_HR" class="HR" axis="0 0 1"/>
                   <geom class="visual" type="capsule" size="0.045" fromto="0 0 -0.04 0 0 -0.319496"/>
                   <geom class="collision" type="capsule" size="0.045" fromto="0 0 -0.04 0 0 -0.319496"/>
                   <body name="l_forearm" pos="0 0 -0.349496">
-                    <inertial pos="0 0 -0.152596" mass="1.196" diaginertia="0.00934791 0.0101401 0.00194892"/>
+                    <inertial pos="0 0 -0.152596" mass="1.196" diaginertia="0.0101401 0.00934791 0.00194892"/>
                     <joint name="L_EB" class="EB" axis="0 -1 0"/>
                     <geom class="visual_joint" size="0.045"/>
                     <geom class="visual" type="capsule" size="0.037" fromto="0 0 -0.02 0 0 -0.313615"/>
@@ -225,7 +225,7 @@
                         <joint name="L_WFE" class="WFE" axis="-1 0 0"/>
                         <geom class="visual_joint" size="0.03"/>
                         <body name="l_hand">
-                          <inertial pos="0 0 -0.0782286" mass="0.488" diaginertia="0.00125931 0.00188719 0.000769459"/>
+                          <inertial pos="0 0 -0.0782286" mass="0.488" diaginertia="0.00188719 0.00125931 0.000769459"/>
                           <joint name="L_WAA" class="WAA" axis="0 -1 0"/>
                           <geom class="visual" type="box" size="0.045 0.015 0.0545118" pos="0 0 -0.0545118"/>
                           <geom class="visual" type="box" size="0.04 0.01 0.0534882" pos="0 0 -0.162512"/>
@@ -253,7 +253,7 @@
           <geom class="visual" type="capsule" size="0.07" fromto="0 0 -0.07 0 0 -0.445009"/>
           <geom class="collision" type="capsule" size="0.07" fromto="0 0 -0.07 0 0 -0.445009"/>
           <body name="r_shank" pos="0 0 -0.485009">
-            <inertial pos="0.0136469 0 -0.294037" mass="4.56" diaginertia="0.129014 0.139184 0.0176022"/>
+            <inertial pos="0.0136469 0 -0.294037" mass="4.56" diaginertia="0.131617 0.136 0.0181826"/>
             <joint name="R_KFE" class="KFE" axis="0 1 0"/>
             <geom class="visual_joint" size="0.065"/>
             <geom class="visual" type="capsule" size="0.055" fromto="0 0 -0.03 0 0 -0.468564"/>
@@ -273,7 +273,7 @@
           <geom class="visual" type="capsule" size="0.07" fromto="0 0 -0.07 0 0 -0.445009"/>
           <geom class="collision" type="capsule" size="0.07" fromto="0 0 -0.07 0 0 -0.445009"/>
           <body name="l_shank" pos="0 0 -0.485009">
-            <inertial pos="0.0136469 0 -0.294037" mass="4.56" diaginertia="0.129014 0.139184 0.0176022"/>
+            <inertial pos="0.0136469 0 -0.294037" mass="4.56" diaginertia="0.131617 0.136 0.0181826"/>
             <joint name="L_KFE" class="KFE" axis="0 1 0"/>
             <geom class="visual_joint" size="0.065"/>
             <geom class="visual" type="capsule" size="0.055" fromto="0 0 -0.03 0 0 -0.468564"/>

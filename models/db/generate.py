@@ -28,8 +28,8 @@ ARM_FACTOR = 1.08
 FOOT_CLEARANCE_M = 0.02
 
 # de Leva (1996), Table 4, males: length [mm], mass [% body mass], CoM [% length from the
-# proximal (cranial) endpoint], radii of gyration [% length] (sagittal r_y, transverse r_x,
-# longitudinal r_z).
+# proximal (cranial) endpoint], radii of gyration [% length] about the segment's sagittal
+# (antero-posterior, our x), transverse (medio-lateral, our y) and longitudinal (our z) axes.
 DELEVA = {
     "head": (242.9, 6.94, 59.76, 36.2, 37.6, 31.2),  # vertex -> cervicale (CoM from vertex)
     "upt": (242.1, 15.96, 50.66, 50.5, 32.0, 46.5),  # cervicale -> xiphion
@@ -101,7 +101,7 @@ def seg(name: str, length_factor: float = 1.0):
         length,
         m_pct / 100.0 * MASS_KG,
         com_pct / 100.0 * length,
-        (r_tra / 100.0 * length, r_sag / 100.0 * length, r_lon / 100.0 * length),
+        (r_sag / 100.0 * length, r_tra / 100.0 * length, r_lon / 100.0 * length),
     )
 
 
@@ -346,6 +346,7 @@ def build() -> str:  # noqa: C901 - a straight-line description of the body tree
         w.open(f'<body name="{s}_shank" pos="0 0 {f(-thigh[0])}">')
         # Shank and foot are one rigid body (the DB has no ankle joints).
         foot_com = (foot[2] - 0.25 * foot[0], 0, -shank[0] - 0.5 * ANKLE_HEIGHT_M)
+        # Foot long axis is x (longitudinal r); y is its transverse axis; z takes the sagittal r.
         foot_i = (foot[1] * foot[3][2] ** 2, foot[1] * foot[3][1] ** 2, foot[1] * foot[3][0] ** 2)
         m_sf, c_sf, i_sf = combine([
             (shank[1], (0, 0, -shank[2]), diag(shank[1], shank[3])),
