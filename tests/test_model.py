@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sysconfig
 from pathlib import Path
 
@@ -240,3 +241,26 @@ def test_model_variations_change_mujoco_only():
         load_robot(mass_scale=0.0)
     with pytest.raises(ModelError, match="armature"):
         load_robot(armature=np.ones(3))
+
+
+def test_compiled_scene_is_one_self_contained_xml_string():
+    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    model = spec.compile()
+    xml = spec.to_xml()
+    assert "<include" not in xml and ".stl" not in xml.lower() and ".obj" not in xml.lower()
+    again = mujoco.MjModel.from_xml_string(xml)
+    assert (again.nq, again.nbody, again.ngeom, again.ncam) == (
+        model.nq, model.nbody, model.ngeom, model.ncam)
+    np.testing.assert_allclose(again.body_mass, model.body_mass)
+    assert model.nmesh == 0
+
+
+def test_dm_control_mjcf_reads_the_robot_and_the_scene(monkeypatch):
+    # dm_control picks its GL backend at import; headless machines have no X display.
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
+    from dm_control import mjcf
+
+    robot_mjcf = mjcf.from_path(str(C.DB_XML))
+    assert len(robot_mjcf.find_all("joint")) == 30
+    physics = mjcf.Physics.from_mjcf_model(mjcf.from_path(str(C.SCENE_XML)))
+    assert physics.model.nq == 30

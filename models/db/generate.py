@@ -10,7 +10,6 @@ Body frames: at the zero pose every body frame is aligned with the world
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 OUT = Path(__file__).with_name("db.xml")
