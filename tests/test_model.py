@@ -146,6 +146,30 @@ def test_eye_cameras_are_a_stereo_pair_that_moves_with_the_eye_joints(robot):
     assert look[1] > 0.3 and look[2] > 0.2
     np.testing.assert_allclose(-d.cam(C.L_EYE_CAM).xmat.reshape(3, 3)[:, 2], [1, 0, 0],
                                atol=1e-12)
+    # The cameras sit outside the head's geoms (else they would film the inside of the head).
+    m = robot.mj_model
+    robot.set_state(robot.home_q)
+    for g in range(m.ngeom):
+        ellipsoid = m.geom_type[g] == mujoco.mjtGeom.mjGEOM_ELLIPSOID
+        if m.geom_bodyid[g] == m.body(C.HEAD).id and ellipsoid:
+            for cam in (C.R_EYE_CAM, C.L_EYE_CAM):
+                local = d.geom_xmat[g].reshape(3, 3).T @ (d.cam(cam).xpos - d.geom_xpos[g])
+                assert np.sum((local / m.geom_size[g]) ** 2) > 1.0
+
+
+def test_closeup_camera_frames_the_reaching_grid(robot):
+    """All 25 targets and the shoulder project inside a 4:3 image of closeup_right."""
+    m, d = robot.mj_model, robot.mj_data
+    robot.set_state(robot.home_q)
+    _, points = robot.reach_targets()
+    pts = np.vstack([points, d.site(C.R_SHOULDER).xpos])
+    cam = d.cam(C.CAM_CLOSEUP_RIGHT)
+    local = (pts - cam.xpos) @ cam.xmat.reshape(3, 3)
+    assert np.all(local[:, 2] < 0)  # in front of the camera (it looks along -z)
+    f = 1.0 / np.tan(np.deg2rad(m.cam(C.CAM_CLOSEUP_RIGHT).fovy[0]) / 2)
+    u = local[:, 0] / -local[:, 2] * f / (4 / 3)
+    v = local[:, 1] / -local[:, 2] * f
+    assert np.abs(u).max() < 0.9 and np.abs(v).max() < 0.9
 
 
 def _can_collide(m, g1, g2) -> bool:

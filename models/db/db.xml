@@ -123,9 +123,9 @@
                   <inertial pos="0 0 0.112284" mass="5.292" diaginertia="0.0539951 0.0582523 0.0401094"/>
                   <joint name="B_HR" class="B_HR" axis="0 0 1"/>
                   <geom class="visual" type="capsule" size="0.055" fromto="0 0 0 0 0 0.0689259"/>
-                  <geom class="visual" type="ellipsoid" size="0.1 0.085 0.12" pos="0.02 0 0.159035"/>
-                  <geom class="collision" type="sphere" size="0.11" pos="0.02 0 0.159035"/>
-                  <body name="r_eye_pan" pos="0.085 -0.0325 0.165">
+                  <geom class="visual" type="ellipsoid" size="0.1 0.085 0.12" pos="0 0 0.159035"/>
+                  <geom class="collision" type="sphere" size="0.11" pos="0 0 0.159035"/>
+                  <body name="r_eye_pan" pos="0.105 -0.0325 0.165">
                     <inertial pos="0 0 0" mass="0.01" diaginertia="5.76e-07 5.76e-07 5.76e-07"/>
                     <joint name="R_EP" class="EP" axis="0 0 1"/>
                     <geom class="visual_joint" size="0.012"/>
@@ -137,7 +137,7 @@
                       <camera name="r_eye_cam" pos="0.016 0 0" xyaxes="0 -1 0 0 0 1" fovy="60"/>
                     </body>
                   </body>
-                  <body name="l_eye_pan" pos="0.085 0.0325 0.165">
+                  <body name="l_eye_pan" pos="0.105 0.0325 0.165">
                     <inertial pos="0 0 0" mass="0.01" diaginertia="5.76e-07 5.76e-07 5.76e-07"/>
                     <joint name="L_EP" class="EP" axis="0 0 1"/>
                     <geom class="visual_joint" size="0.012"/>

@@ -54,7 +54,7 @@ ANKLE_HEIGHT_M = (1741.0 - 242.9 - 242.1 - 215.5 - 145.7 - 422.2 - 434.0) / 1000
 #: Eyes: interpupillary distance [m] (a stereo pair ~6.5 cm apart), height above cervicale, forward.
 EYE_IPD_M = 0.065
 EYE_UP_M = 0.165
-EYE_FWD_M = 0.085
+EYE_FWD_M = 0.105
 
 #: Masses [kg] of the actuator housings between the hinges of a multi-axis joint; each is
 #: taken out of the segment named beside it so that the segment totals stay de Leva's.
@@ -253,9 +253,11 @@ def build() -> str:  # noqa: C901 - a straight-line description of the body tree
     inertial(w, m_h, (0, 0, head[0] - head[2]), i_h)
     joint(w, "B_HR", "B_HR", (0, 0, 1))
     w.line(f'<geom class="visual" type="capsule" size="0.055" fromto="0 0 0 0 0 {f(0.06 * S)}"/>')
+    # The face is at x = 0.1: the eyes (x = 0.105, radius 0.015) stand out of it, so the eye
+    # cameras are outside the head.
     w.line(f'<geom class="visual" type="ellipsoid" size="0.1 0.085 0.12" '
-           f'pos="0.02 0 {f(head[0] - 0.12)}"/>')
-    w.line(f'<geom class="collision" type="sphere" size="0.11" pos="0.02 0 {f(head[0] - 0.12)}"/>')
+           f'pos="0 0 {f(head[0] - 0.12)}"/>')
+    w.line(f'<geom class="collision" type="sphere" size="0.11" pos="0 0 {f(head[0] - 0.12)}"/>')
     for side, sy in (("R", -1.0), ("L", 1.0)):
         s = side.lower()
         he = HOUSING["eye"]

@@ -50,7 +50,7 @@
       fovy="45"/>
     <!-- Aimed at the right arm's reaching workspace (the 5 x 5 grid 0.65 m in front of the
          right shoulder). -->
-    <camera name="closeup_right" pos="1.5 -1.7 1.9"
-      xyaxes="0.8064 0.5914 0 -0.09416 0.1284 0.9872" fovy="50"/>
+    <camera name="closeup_right" pos="1.606 -1.894 1.935"
+      xyaxes="0.8192 0.5736 0 -0.0996 0.1422 0.9848" fovy="45"/>
   </worldbody>
 </mujoco>
