@@ -16,8 +16,9 @@ from cpsim.scenario.schema import METRIC_DIRECTIONS
 
 #: Relative tolerance of golden comparisons.
 GOLDEN_REL = 0.05
-#: Absolute tolerance of golden comparisons, by unit suffix of the metric name.
-GOLDEN_ABS = {"_rad": 2e-4, "_s": 0.01, "_nm": 0.5, "_m": 1e-3, "_fraction": 0.01}
+#: Absolute tolerance of golden comparisons, by unit suffix of the metric name (first match).
+GOLDEN_ABS = {"_rad_s": 0.01, "_rad": 2e-4, "_s": 0.01, "_nm": 0.5, "_m": 1e-3,
+              "_fraction": 0.01}
 REGENERATE = "cpsim check --update"
 
 

@@ -59,18 +59,22 @@ def compute_metrics(result: RunResult, sim: Simulation) -> dict[str, Any]:
     tol = sim.scenario.metrics["goal_tol_rad"]
     top = joint_measures(t, q, plan, goal, tau, sat, tol)
 
-    # Overshoot past the final goal, in the direction of the movement.
-    direction = np.sign(goal[-1] - q[0])
-    top["overshoot_rad"] = float(np.clip((q - goal[-1]) * direction, 0, None).max())
-
-    # How the arm behaves just after the last windowed perturbation ends (e.g. a release).
+    # After the last windowed perturbation ends (e.g. a release): the overshoot past the final
+    # goal, in the direction of the remaining movement, and how far plan and arm are apart.
     ends = [k.p.stop_s for k in sim.kinds if k.p.stop_s > k.p.start_s
             and k.p.stop_s < t[-1]]
+    k_end = int(np.searchsorted(t, max(ends))) if ends else 0
+    direction = np.sign(goal[-1] - q[k_end])
+    top["overshoot_rad"] = float(np.clip((q[k_end:] - goal[-1]) * direction, 0, None).max())
     if ends:
-        sel = (t >= max(ends)) & (t < max(ends) + POST_RELEASE_S)
+        sel = slice(k_end, int(np.searchsorted(t, max(ends) + POST_RELEASE_S)))
         top["post_release_tracking_max_rad"] = float(np.abs(plan[sel] - q[sel]).max())
+        # The jump on release: the fastest joint speed just after it.
+        qd = log["qd"][sel, didx]
+        top["post_release_peak_speed_rad_s"] = float(np.abs(qd).max())
     else:
         top["post_release_tracking_max_rad"] = None
+        top["post_release_peak_speed_rad_s"] = None
 
     top["phase_delay_s"] = _phase_delay(result, sim)
     top["hand_final_error_m"] = _hand_error(result, sim)

@@ -51,35 +51,37 @@ class Kind:
 
 
 class Hold(Kind):
-    """Weld a body to where it is at onset (the held hand of seed Fig. 2)."""
+    """Weld a hand site to where it is at onset (the held hand of seed Fig. 2).
+
+    A site-to-site weld welds the two site frames (relpose is not used), so putting the mocap
+    anchor's site on the hand site's current pose holds the hand exactly where it is.
+    """
 
     def build(self, spec: mujoco.MjSpec) -> None:
         anchor = spec.worldbody.add_body(name=f"{self.name}_anchor", mocap=True)
         anchor.add_site(name=f"{self.name}_site", size=[0.01, 0.01, 0.01])
         eq = spec.add_equality(name=f"{self.name}_weld", type=mujoco.mjtEq.mjEQ_WELD,
-                               objtype=mujoco.mjtObj.mjOBJ_BODY)
-        eq.name1, eq.name2 = f"{self.name}_anchor", self.p.params["body"]
+                               objtype=mujoco.mjtObj.mjOBJ_SITE)
+        eq.name1, eq.name2 = f"{self.name}_site", self.p.params["site"]
         eq.active = False
-        # Stiff but soft enough to stay stable at the 1 ms step.
-        eq.solref = [0.01, 1.0]
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self.body = model.body(self.p.params["body"]).id
-        anchor = model.body(f"{self.name}_anchor")
-        self.mocap = int(anchor.mocapid[0])
+        self.site = model.site(self.p.params["site"]).id
+        self.body_name = model.body(model.site_bodyid[self.site]).name
+        self.mocap = int(model.body(f"{self.name}_anchor").mocapid[0])
         self.eq = model.equality(f"{self.name}_weld").id
-        # Relative pose of the body in the anchor's frame: identity, so the weld holds the body
-        # exactly where the anchor is put at onset. Layout: anchor(3), relpos(3), relquat(4).
-        model.eq_data[self.eq, 3:10] = [0, 0, 0, 1, 0, 0, 0]
 
     def start(self, sim: Simulation) -> None:
         d = sim.data
-        d.mocap_pos[self.mocap] = d.xpos[self.body]
-        d.mocap_quat[self.mocap] = d.xquat[self.body]
+        d.mocap_pos[self.mocap] = d.site_xpos[self.site]
+        mujoco.mju_mat2Quat(d.mocap_quat[self.mocap], d.site_xmat[self.site])
         d.eq_active[self.eq] = 1
 
     def stop(self, sim: Simulation) -> None:
         sim.data.eq_active[self.eq] = 0
+
+    def info(self) -> dict[str, Any]:
+        return {**self.p.as_dict(), "body": self.body_name}
 
 
 class JointHold(Kind):
@@ -134,17 +136,23 @@ class Obstacle(Kind):
 
     def bind(self, model: mujoco.MjModel) -> None:
         self.geom = model.geom(f"{self.name}_geom").id
+        self.body = model.body(f"{self.name}_body").id
         self.model = model
 
+    def _solid(self, on: bool) -> None:
+        # The broad phase filters on the body's bits (OR of its geoms', set at compile time),
+        # so both the geom's and the body's bits must be switched.
+        m = self.model
+        m.geom_contype[self.geom] = m.body_contype[self.body] = PROP_CONTYPE if on else 0
+        m.geom_conaffinity[self.geom] = m.body_conaffinity[self.body] = (
+            PROP_CONAFFINITY if on else 0)
+        m.geom_rgba[self.geom, 3] = 0.9 if on else 0.35
+
     def start(self, sim: Simulation) -> None:
-        self.model.geom_contype[self.geom] = PROP_CONTYPE
-        self.model.geom_conaffinity[self.geom] = PROP_CONAFFINITY
-        self.model.geom_rgba[self.geom, 3] = 0.9
+        self._solid(True)
 
     def stop(self, sim: Simulation) -> None:
-        self.model.geom_contype[self.geom] = 0
-        self.model.geom_conaffinity[self.geom] = 0
-        self.model.geom_rgba[self.geom, 3] = 0.35
+        self._solid(False)
 
 
 class GoalSwitch(Kind):

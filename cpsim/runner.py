@@ -62,6 +62,7 @@ class Simulation:
         for kind in self.kinds:
             kind.build(spec)
         self.robot: Robot = load_robot(spec)
+        self.spec = spec
         self.model, self.data = self.robot.mj_model, self.robot.mj_data
         self._apply_model_variations(scenario.model)
         for kind in self.kinds:
@@ -146,7 +147,7 @@ class Simulation:
             log_active[k0:k1, i] = True
 
         pol, ctrl = self.policy, self.controller
-        y, yd, ydd = (np.array(a, dtype=float) for a in pol.step(0.0))
+        y, yd, ydd = (np.array(a, dtype=float) for a in pol.output())
         diverged_at = None
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
@@ -210,23 +211,11 @@ class Simulation:
         return RunResult(log=log, meta=meta)
 
     def robot_xml(self) -> str:
-        """The compiled scene as one self-contained MJCF string, so a log can be replayed."""
-        return mujoco.mj_saveLastXML_string(self.model) if hasattr(
-            mujoco, "mj_saveLastXML_string") else _save_xml(self.model)
+        """The scene with its props as one self-contained MJCF string, so a log can be replayed.
 
-
-def _save_xml(model: mujoco.MjModel) -> str:
-    import os
-    import tempfile
-
-    fd, path = tempfile.mkstemp(suffix=".xml")
-    os.close(fd)
-    try:
-        mujoco.mj_saveLastXML(path, model)
-        with open(path) as f:
-            return f.read()
-    finally:
-        os.unlink(path)
+        It is the nominal scene: model variations (masses, damping) do not change how it looks.
+        """
+        return self.spec.to_xml()
 
 
 _FORCE = np.zeros(6)

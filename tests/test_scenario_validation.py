@@ -48,7 +48,7 @@ EXPECTED = {
                       "tracking_rms_rad, tracking_max_rad, goal_error_rad, time_to_goal_s, "
                       "peak_torque_nm, torque_rms_nm, saturation_fraction, phase_delay_s, "
                       "hand_final_error_m, overshoot_rad, post_release_tracking_max_rad, "
-                      "diverged",
+                      "post_release_peak_speed_rad_s, diverged",
     "goal_switch_without_goal": "perturbation[0]: a goal_switch with no goal; allowed: "
                                 "exactly one of goal, target, target_xyz",
     "negative_noise": "perturbation[0].noise_rad: got -0.1; allowed: a number >= 0",

@@ -353,9 +353,10 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
             if stop > duration + 1e-12:
                 raise chk.fail(f"{key}.stop_s", stop, f"a time within the run (<= "
                                f"{duration:g} s)")
-        for name in ("body",):
-            if name in p:
-                chk.name(f"{key}.{name}", p[name], "body")
+        if "body" in p:
+            chk.name(f"{key}.body", p["body"], "body")
+        if "site" in p:
+            chk.name(f"{key}.site", p["site"], "site")
         if "joint" in p:
             chk.name(f"{key}.joint", p["joint"], "joint")
         if kind == "sensor":
@@ -383,8 +384,10 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
 def _check_overlaps(chk: _Checker, perts: Sequence[Perturbation]) -> None:
     """Two holds of one body, two locks of one joint, two pushes of one body may not overlap."""
     def resource(p: Perturbation) -> str | None:
-        if p.kind in ("hold", "push"):
-            return f"{p.kind}:{p.params['body']}"
+        if p.kind == "hold":
+            return f"hold:{p.params['site']}"
+        if p.kind == "push":
+            return f"push:{p.params['body']}"
         if p.kind == "joint_hold":
             return f"joint_hold:{p.params['joint']}"
         if p.kind == "sensor":

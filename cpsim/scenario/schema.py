@@ -110,7 +110,8 @@ PERTURBATION_COMMON = {
 
 PERTURBATION_KINDS: dict[str, dict[str, Field]] = {
     "hold": {
-        "body": Field("str", "r_hand", doc="Body welded in place at onset (seed Fig. 2)."),
+        "site": Field("str", "r_palm_site", doc="Site (on the hand) welded in place at onset "
+                      "(seed Fig. 2)."),
     },
     "joint_hold": {
         "joint": Field("str", REQUIRED, doc="Joint locked at its angle at onset."),
@@ -171,5 +172,6 @@ METRIC_DIRECTIONS: dict[str, str] = {
     "hand_final_error_m": "lower",
     "overshoot_rad": "lower",
     "post_release_tracking_max_rad": "lower",
+    "post_release_peak_speed_rad_s": "lower",
     "diverged": "equal",
 }
