@@ -97,3 +97,31 @@ def test_pelvis_root_pose_is_reapplied():
     pelvis = robot.pin_data.oMf[robot.pin_model.getFrameId(C.PELVIS)].translation
     np.testing.assert_allclose(pelvis, robot.mj_data.body(C.PELVIS).xpos, atol=1e-12)
     assert pelvis[2] > 0.9
+
+
+def test_scene_with_props_keeps_the_robot_consistent():
+    """A scenario's spec with a free ball and a mocap body: addresses, masses, dynamics."""
+    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    ball = spec.worldbody.add_body(name="ball", pos=[0.6, -0.2, 0.3])
+    ball.add_freejoint()
+    ball.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0], mass=0.5,
+                  contype=C.PROP_CONTYPE, conaffinity=C.PROP_CONAFFINITY)
+    anchor = spec.worldbody.add_body(name="anchor", mocap=True, pos=[0.5, -0.2, 1.2])
+    anchor.add_site(name="anchor_site")
+    robot = load_robot(spec, mass_scale=1.1)
+    m, d = robot.mj_model, robot.mj_data
+    assert m.nq == 37 and m.nv == 36
+    assert m.body_mass[m.body("ball").id] == pytest.approx(0.5)  # props are not scaled
+    np.testing.assert_array_equal(robot.qpos_adr, np.arange(30))
+    np.testing.assert_allclose(robot.home_q, load_robot().home_q)
+    # The robot block of MuJoCo's mass matrix is the scaled Pinocchio one (armature unscaled).
+    q = np.random.default_rng(1).uniform(robot.lower, robot.upper)
+    d.qpos[robot.qpos_adr] = q
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    block = full[np.ix_(robot.dof_adr, robot.dof_adr)]
+    mp = pin.crba(robot.pin_model, robot.pin_data, q)
+    mp = np.triu(mp) + np.triu(mp, 1).T
+    arm = np.diag(robot.pin_model.armature)
+    assert rel(block, 1.1 * (mp - arm) + arm) <= RTOL
