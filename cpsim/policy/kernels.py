@@ -21,7 +21,7 @@ row   cp2001                 dmp
 ``P`` packs the scalar gains, already multiplied by the time scale:
 cp2001 ``[a_v, a_y, a_r, a_s, beta, b, a_py, a_pr]``; dmp ``[k, a_z, beta_z, a_x, a_py, a_pr, 0, 0]``.
 ``CH`` is ``(2, n_basis)``: centres and ``h = 1 / (2 sigma^2)``. ``W`` is ``(n_dof, n_basis)``.
-``Q`` is a ``(4, 2 n_basis + 2)`` scratch cache of basis terms (see :func:`new_cache`).
+``Q`` is a ``(4, 2 n_basis + 4)`` scratch cache of basis terms (see :func:`new_cache`).
 
 Integrators: ``EULER`` (explicit, order 1) and ``RK4`` (classical, order 4). Either takes the
 state at t to t + dt using the phase at t; the actual position ``ya`` is held over the step.
@@ -209,7 +209,7 @@ def rls_numpy(psi, u, target, lam, p0, w_fixed, min_weight):
 
 def new_cache(n_basis: int) -> np.ndarray:
     """Scratch cache of basis terms for the numba kernels: 4 slots, keys start as NaN (miss)."""
-    Q = np.zeros((4, 2 * n_basis + 2))
+    Q = np.zeros((4, 2 * n_basis + 4))
     Q[:, 0] = np.nan
     return Q
 
@@ -222,34 +222,62 @@ SKIP_EXPONENT = 40.0
 
 @njit(cache=True, error_model="numpy")
 def _fill_slot(s, CH, Q, slot):
-    """Normalised basis terms at s into Q[slot]: key s, phi_i (N), chi_i = dPsi_i/sum Psi (N), sum chi."""
+    """Normalised basis terms at s into Q[slot]: key s, phi_i, chi_i = dPsi_i / sum Psi and
+    sum chi over the index range [i0, i1) of terms not skipped (stored in the slot too).
+
+    Centres are sorted ascending, so the terms that matter form a contiguous run around the
+    nearest centre: find it by bisection and grow the run while the exponent stays within
+    SKIP_EXPONENT of the smallest one (the widths vary smoothly, so the exponent only grows
+    outwards)."""
     N = CH.shape[1]
+    lo, hi = 0, N - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if CH[0, mid] <= s:
+            lo = mid
+        else:
+            hi = mid
     amin = 1e300
-    for i in range(N):
+    for i in range(max(0, lo - 2), min(N, hi + 3)):
         d = s - CH[0, i]
         a = CH[1, i] * d * d
         if a < amin:
             amin = a
+    i0 = lo
+    while i0 > 0:
+        d = s - CH[0, i0 - 1]
+        if CH[1, i0 - 1] * d * d - amin > SKIP_EXPONENT:
+            break
+        i0 -= 1
+    i1 = hi + 1
+    while i1 > i0 + 1:
+        d = s - CH[0, i1 - 1]
+        if CH[1, i1 - 1] * d * d - amin <= SKIP_EXPONENT:
+            break
+        i1 -= 1
+    while i1 < N:
+        d = s - CH[0, i1]
+        if CH[1, i1] * d * d - amin > SKIP_EXPONENT:
+            break
+        i1 += 1
     sp = 0.0
-    for i in range(N):
+    for i in range(i0, i1):
         d = s - CH[0, i]
         a = CH[1, i] * d * d - amin
-        if a > SKIP_EXPONENT:
-            Q[slot, 1 + i] = 0.0
-            Q[slot, 1 + N + i] = 0.0
-        else:
-            p = math.exp(-a)
-            sp += p
-            Q[slot, 1 + i] = p
-            Q[slot, 1 + N + i] = -2.0 * CH[1, i] * d * p
+        p = math.exp(-a) if a <= SKIP_EXPONENT else 0.0
+        sp += p
+        Q[slot, 1 + i] = p
+        Q[slot, 1 + N + i] = -2.0 * CH[1, i] * d * p
     inv = 1.0 / sp
     sx = 0.0
-    for i in range(N):
+    for i in range(i0, i1):
         Q[slot, 1 + i] *= inv
         c = Q[slot, 1 + N + i] * inv
         Q[slot, 1 + N + i] = c
         sx += c
     Q[slot, 1 + 2 * N] = sx
+    Q[slot, 2 + 2 * N] = i0
+    Q[slot, 3 + 2 * N] = i1
     Q[slot, 0] = s
 
 
@@ -262,7 +290,7 @@ def _basis1(s, W, j, CH, Q, slot):
     N = CH.shape[1]
     f = 0.0
     dfa = 0.0
-    for i in range(N):
+    for i in range(int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])):
         w = W[j, i]
         f += Q[slot, 1 + i] * w
         dfa += Q[slot, 1 + N + i] * w
@@ -287,7 +315,7 @@ def _dmp_rhs1(z, y, x, f, g, amp, e, P):
     return dz, dy, dx
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
     g = S[R_G, j]
     st = S[R_START, j]
@@ -356,7 +384,7 @@ def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
         S[R_V, j], S[R_Y, j], S[R_RHO, j] = z, y, x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _outputs1(kind, S, W, CH, Q, P, ya, coupled, j):
     g = S[R_G, j]
     st = S[R_START, j]
