@@ -34,6 +34,39 @@ from cpsim.policy_setup import build_policy, resolve_goal
 DIVERGED_SPEED = 1e3
 
 
+class Addon:
+    """A part of a run beside the policy and the perturbations (e.g. vision that sets goals).
+
+    Addons are registered in ``ADDONS`` under the name of their scenario table; one is made for
+    each such table present in the scenario (``scenario.extra[name]``). Hooks, all optional:
+    ``build(spec)`` before compile, ``bind(sim)`` after the policy exists, ``tick(sim, k)``
+    every control tick after sensing and before the policy steps, ``log(sim, n)`` -> extra log
+    arrays, ``metrics(sim, result)`` -> extra top-level metrics, ``info()`` -> extra meta.
+    """
+
+    def __init__(self, table: dict[str, Any], scenario: Scenario):
+        self.table, self.scenario = table, scenario
+
+    def build(self, spec: mujoco.MjSpec) -> None: ...
+
+    def bind(self, sim: Simulation) -> None: ...
+
+    def tick(self, sim: Simulation, k: int) -> None: ...
+
+    def log(self, sim: Simulation, n: int) -> dict[str, np.ndarray]:
+        return {}
+
+    def metrics(self, sim: Simulation, result: RunResult) -> dict[str, Any]:
+        return {}
+
+    def info(self) -> dict[str, Any]:
+        return {}
+
+
+#: Addon classes by scenario table name; modules register themselves on import.
+ADDONS: dict[str, type[Addon]] = {}
+
+
 @dataclass
 class RunResult:
     """What a run produces: the log (arrays), its metadata (JSON-able) and the metrics."""
@@ -61,6 +94,10 @@ class Simulation:
         self.kinds = [perturbations.make(p) for p in scenario.perturbations]
         for kind in self.kinds:
             kind.build(spec)
+        self.addons = [ADDONS[name](table, scenario) for name, table in scenario.extra.items()
+                       if name in ADDONS]
+        for addon in self.addons:
+            addon.build(spec)
         self.robot: Robot = load_robot(spec)
         self.spec = spec
         self.model, self.data = self.robot.mj_model, self.robot.mj_data
@@ -104,6 +141,8 @@ class Simulation:
         self.data.qpos[self.robot.qpos_adr] = self.posture
         mujoco.mj_forward(self.model, self.data)
         self.policy.reset(start=self.posture[self.driven_idx], goal=self.goal)
+        for addon in self.addons:
+            addon.bind(self)
 
     def _apply_model_variations(self, m: dict[str, Any]) -> None:
         """Change the simulated model only; the controller keeps the nominal one."""
@@ -131,6 +170,9 @@ class Simulation:
         log_tau, log_sat = np.zeros((n, nj)), np.zeros((n, nj), dtype=bool)
         log_active = np.zeros((n, len(self.kinds)), dtype=bool)
         log_contact = np.zeros(n)
+        # Mocap bodies (hold anchors, moving props) so that a replay puts them where they were.
+        log_mocap = np.zeros((n, self.model.nmocap, 3))
+        addons = self.addons
         starts: dict[int, list[perturbations.Kind]] = {}
         stops: dict[int, list[perturbations.Kind]] = {}
         windows = []
@@ -164,6 +206,8 @@ class Simulation:
                 kind.stop(self)
             for kind in starts.get(k, ()):
                 kind.start(self)
+            for addon in addons:
+                addon.tick(self, k)
             fed = q[didx]
             if self.sensor is not None:
                 fed = self.sensor.read(self, k, fed)
@@ -177,6 +221,7 @@ class Simulation:
             tau, sat = ctrl.compute(q, qd, y, yd, ydd)
             tau = tau * self.strength
             log_tau[k], log_sat[k] = tau, sat
+            log_mocap[k] = d.mocap_pos
             d.ctrl[:] = tau[self.act_joint] / self.act_gear
             for _ in range(n_sub):
                 mujoco.mj_step(m, d)
@@ -194,7 +239,10 @@ class Simulation:
             "phase_r": log_r[:end], "phase_s": log_s[:end], "fed_y": log_fed[:end],
             "goal": log_goal[:end], "tau": log_tau[:end], "saturated": log_sat[:end],
             "active": log_active[:end], "contact_force": log_contact[:end],
+            "mocap_pos": log_mocap[:end],
         }
+        for addon in addons:
+            log.update({k: v[:end] for k, v in addon.log(self, n).items()})
         meta = {
             "scenario": self.scenario.as_dict(), "name": self.scenario.name,
             "seed": self.seed, "coupling": self.coupling, "joints": list(constants.JOINTS),
@@ -208,6 +256,8 @@ class Simulation:
             "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
             "scene_xml": self.robot_xml(),
         }
+        for addon in addons:
+            meta.update(addon.info())
         return RunResult(log=log, meta=meta)
 
     def robot_xml(self) -> str:
@@ -244,6 +294,8 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
     result = sim.run(progress=cb)
     result.meta["wall_time_s"] = time.perf_counter() - t0
     result.metrics = compute_metrics(result, sim)
+    for addon in sim.addons:
+        result.metrics.update(addon.metrics(sim, result))
     return result
 
 

@@ -18,6 +18,7 @@ from cpsim.scenario.schema import (
     PERTURBATION_COMMON,
     PERTURBATION_KINDS,
     REQUIRED,
+    EXTRA_TABLES,
     TABLES,
     Field,
 )
@@ -253,11 +254,11 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     if check_names and _NAMES_CACHE is None:
         _NAMES_CACHE = model_names()
     chk = _Checker(source, _NAMES_CACHE if check_names else None)
-    allowed_top = (*TABLES, "perturbation", "expect")
+    allowed_top = (*TABLES, *EXTRA_TABLES, "perturbation", "expect")
     for key in raw:
         if key not in allowed_top:
             raise chk.unknown(key, "the tables " + ", ".join(
-                f"[{t}]" for t in TABLES) + ", [[perturbation]], [expect]")
+                f"[{t}]" for t in (*TABLES, *EXTRA_TABLES)) + ", [[perturbation]], [expect]")
     tables = {name: chk.table(name, raw.get(name, {}), fields) for name, fields in TABLES.items()}
     run, policy = tables["run"], tables["policy"]
     run["name"] = run["name"] or default_name
@@ -304,10 +305,12 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     perts = _perturbations(chk, raw.get("perturbation", []), run["duration_s"], n_dof,
                            policy["joints"])
     expect = _expectations(chk, raw.get("expect", {}))
+    extra = {name: chk.table(name, raw[name], fields) for name, fields in EXTRA_TABLES.items()
+             if name in raw}
     return Scenario(run=run, policy=policy, coupling=tables["coupling"],
                     control=tables["control"], model=tables["model"],
                     metrics=tables["metrics"], perturbations=tuple(perts), expect=expect,
-                    source=source)
+                    source=source, extra=extra)
 
 
 def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,

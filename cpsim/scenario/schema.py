@@ -159,6 +159,10 @@ TABLES: dict[str, dict[str, Field]] = {
     "metrics": METRICS,
 }
 
+#: Optional tables: present only when a scenario uses the part (runner addons, see
+#: ``cpsim.runner.Addon``). A module that adds one registers its fields here.
+EXTRA_TABLES: dict[str, dict[str, Field]] = {}
+
 #: Metrics that [expect] may bound, with the direction in which they get better.
 METRIC_DIRECTIONS: dict[str, str] = {
     "tracking_rms_rad": "lower",

@@ -37,6 +37,8 @@ class Scenario:
     perturbations: tuple[Perturbation, ...] = ()
     expect: dict[str, dict[str, Any]] = field(default_factory=dict)
     source: str = "<scenario>"
+    #: Validated tables of optional parts (``schema.EXTRA_TABLES``), e.g. ``vision``.
+    extra: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -47,4 +49,4 @@ class Scenario:
         return {"run": self.run, "policy": self.policy, "coupling": self.coupling,
                 "control": self.control, "model": self.model, "metrics": self.metrics,
                 "perturbation": [p.as_dict() for p in self.perturbations],
-                "expect": self.expect, "source": self.source}
+                "expect": self.expect, "source": self.source, **self.extra}
