@@ -10,10 +10,12 @@ from cpsim.bench import report
 
 def _rows():
     return [
-        {"section": "policy", "name": "a", "value": 2.0, "unit": "us", "target": 3.0, "better": "lower"},
+        {"section": "policy", "name": "a", "value": 2.0, "unit": "us", "target": 3.0,
+         "better": "lower"},
         {"section": "policy", "name": "b", "value": 8.0, "unit": "us", "ratio_to": "a"},
         {"section": "policy", "name": "c", "value": 0.4, "unit": "%", "target": 0.5},
-        {"section": "policy", "name": "d", "value": 4.0, "unit": "x", "target": 5.0, "better": "higher"},
+        {"section": "policy", "name": "d", "value": 4.0, "unit": "x", "target": 5.0,
+         "better": "higher"},
         {"section": "policy", "name": "e", "value": float("nan"), "unit": "-", "note": "not run"},
     ]
 

@@ -202,7 +202,7 @@ def test_step_matches_rollout_and_returns_views(demo):
     pol = fit(*demo)
     ro = pol.rollout(dt=1e-3, duration=0.5)
     pol.reset()
-    for i in range(1, 501):
+    for _ in range(500):
         y, yd, ydd = pol.step(1e-3)
     np.testing.assert_array_equal(y, ro.y[500])
     np.testing.assert_array_equal(yd, ro.yd[500])

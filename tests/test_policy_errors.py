@@ -70,7 +70,7 @@ def test_wrong_shapes(t, y, msg):
 def test_start_equals_goal_under_cp2001():
     t = np.arange(201) / 100.0
     y = min_jerk(t, [0.0, 0.5, 0.3], [1.0, 0.5, -0.2])  # DOF 1 does not move
-    with pytest.raises(InputError, match=r"cp2001 cannot represent DOF 1: its start equals its goal"):
+    with pytest.raises(InputError, match=r"cannot represent DOF 1: its start equals its goal"):
         fit(t, y)
     with pytest.raises(InputError, match=r"footnote 1.*use kind='dmp'"):
         fit(t, y)
@@ -132,9 +132,11 @@ def test_corrupt_policy_file(tmp_path):
     [
         (lambda d: d.update(format_version=99), r"unknown format_version 99; supported: \[1\]"),
         (lambda d: d.pop("format_version"), r"unknown format_version None"),
-        (lambda d: d.update(kind="spline"), r"unknown kind 'spline'; valid kinds: \['cp2001', 'dmp'\]"),
+        (lambda d: d.update(kind="spline"),
+         r"unknown kind 'spline'; valid kinds: \['cp2001', 'dmp'\]"),
         (lambda d: d.pop("goal"), r"missing key\(s\) \['goal'\]"),
-        (lambda d: d.update(weights=[[0.0] * 25] * 2), r"weights must have shape \(3, 25\); got \(2, 25\)"),
+        (lambda d: d.update(weights=[[0.0] * 25] * 2),
+         r"weights must have shape \(3, 25\); got \(2, 25\)"),
         (lambda d: d["start"].__setitem__(0, None), "start contains NaN or inf"),
         (lambda d: d.update(time_scale=-1.0), r"time_scale must be > 0"),
         (lambda d: d["gains"].pop("b"), "gains must have exactly the keys"),

@@ -53,7 +53,7 @@ def _demo(shape: str, scale: float = 1.0):
 def test_similarity_values():
     a = fit(*_demo("plateau"))
     assert similarity(a, a) == pytest.approx(1.0, abs=1e-15)
-    b = fit(*_demo("plateau", 1.5))  # same shape, other amplitude: same weights (spatial invariance)
+    b = fit(*_demo("plateau", 1.5))  # other amplitude: same weights (spatial invariance)
     assert similarity(a, b) == pytest.approx(1.0, abs=1e-9)
     c = fit(*_demo("overshoot"))
     assert similarity(a, c) < 0.9

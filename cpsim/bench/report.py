@@ -56,7 +56,7 @@ def add_ratios(rows: list[dict[str, Any]]) -> None:
 
 
 def run_sections(names: Iterable[str], quick: bool) -> list[dict[str, Any]]:
-    """Import cpsim.bench.<name> for each name and run it; a missing or failing module is a note row."""
+    """Import and run cpsim.bench.<name> for each name; a missing or failing one is a note row."""
     rows: list[dict[str, Any]] = []
     for name in names:
         try:

@@ -97,7 +97,7 @@ def cp2001_basis(
     n_basis: int, alpha_r: float, alpha_s: float, b: float, c_first: float = 0.2,
     c_last: float = 0.92, width: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (ascending, c_1 = c_first ... c_N = min(c_last, peak)) and widths sigma, each (N,)."""
+    """Centres (ascending, c_1 = c_first ... c_N = min(c_last, peak)) and widths sigma, (N,)."""
     t_last = cp2001_decay_time(c_last, alpha_r, alpha_s, b)
     t_first = cp2001_decay_time(c_first, alpha_r, alpha_s, b)
     times = np.linspace(t_first, t_last, n_basis)

@@ -34,6 +34,9 @@ S_END = 0.2
 REACH_TOL = 0.01
 #: A DOF with |g - y0| <= DEGENERATE_RTOL * range + DEGENERATE_ATOL counts as returning to start.
 DEGENERATE_RTOL, DEGENERATE_ATOL = 1e-3, 1e-9
+#: Keyword options of :func:`fit_cp2001` besides the gains (listed in error messages).
+_OPTIONS = {"lam", "ridge", "s_end", "reach_tol", "width", "c_first", "c_last", "alpha_py",
+            "alpha_pr", "time_scale", "backend", "integrator"}
 
 
 @dataclass(eq=False)
@@ -55,7 +58,8 @@ class CP2001Policy(Policy):
         """Unperturbed (rho, s) at times t [s]: rho = 1 - exp(-a_r t), s from the phase table."""
         G, k = self.gains, self.time_scale_
         tk = k * np.asarray(t, dtype=float)
-        return 1.0 - np.exp(-G["alpha_r"] * tk), basis.cp2001_phase(tk, G["alpha_r"], G["alpha_s"], G["b"])
+        s = basis.cp2001_phase(tk, G["alpha_r"], G["alpha_s"], G["b"])
+        return 1.0 - np.exp(-G["alpha_r"] * tk), s
 
     def lyapunov(self, r_tilde: np.ndarray, s: np.ndarray, g: float) -> np.ndarray:
         """V of eq. (10) with the scaled gains; r_tilde = r - g (not normalised), s, g scalar."""
@@ -67,12 +71,12 @@ def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAUL
                s_end=S_END, reach_tol=REACH_TOL, width=WIDTH, c_first=C_FIRST, c_last=C_LAST,
                alpha_py=10.0, alpha_pr=1000.0, time_scale=None, backend="numba",
                integrator="rk4", **gains: Any) -> CP2001Policy:
-    """Fit a cp2001 policy to a validated demo t (T,), y (T, n_dof) (see :func:`cpsim.policy.fit`)."""
+    """Fit a cp2001 policy to a demo t (T,), y (T, n_dof); see :func:`cpsim.policy.fit`."""
     unknown = set(gains) - set(GAINS)
     if unknown:
         raise InputError(
             f"unknown parameter(s) {sorted(unknown)} for kind 'cp2001'; valid: "
-            f"{sorted(set(GAINS) | {'lam', 'ridge', 's_end', 'reach_tol', 'width', 'c_first', 'c_last', 'alpha_py', 'alpha_pr', 'time_scale', 'backend', 'integrator'})}"
+            f"{sorted(set(GAINS) | _OPTIONS)}"
         )
     G = {**GAINS, **{k: float(v) for k, v in gains.items()}}
     y0, gl = y[0].copy(), y[-1].copy()

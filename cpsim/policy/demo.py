@@ -21,7 +21,9 @@ def min_jerk(t: Any, start: Any, goal: Any) -> np.ndarray:
     start = np.atleast_1d(np.asarray(start, dtype=float))
     goal = np.atleast_1d(np.asarray(goal, dtype=float))
     if start.shape != goal.shape or start.ndim != 1:
-        raise InputError(f"start and goal must have the same shape (n_dof,); got {start.shape}, {goal.shape}")
+        raise InputError(
+            f"start and goal must have the same shape (n_dof,); got {start.shape}, {goal.shape}"
+        )
     u = np.clip((t - t[0]) / (t[-1] - t[0]), 0.0, 1.0)[:, None]
     return start + (goal - start) * (10 * u**3 - 15 * u**4 + 6 * u**5)
 

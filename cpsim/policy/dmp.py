@@ -30,6 +30,9 @@ GAINS = {"alpha_z": 25.0, "beta_z": 6.25, "alpha_x": 4.0}
 WIDTH = {"rls": 0.2, "lwr": 0.2, "lsq": 1.0}
 #: |g - y0| <= FIXED_RTOL * range + FIXED_ATOL: the amplitude is fixed (a DOF that returns).
 FIXED_RTOL, FIXED_ATOL = 1e-2, 1e-9
+#: Keyword options of :func:`fit_dmp` besides the gains (listed in error messages).
+_OPTIONS = {"lam", "ridge", "width", "alpha_py", "alpha_pr", "time_scale", "backend",
+            "integrator"}
 
 
 @dataclass(eq=False)
@@ -87,7 +90,7 @@ def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_R
     if unknown:
         raise InputError(
             f"unknown parameter(s) {sorted(unknown)} for kind 'dmp'; valid: "
-            f"{sorted(set(GAINS) | {'lam', 'ridge', 'width', 'alpha_py', 'alpha_pr', 'time_scale', 'backend', 'integrator'})}"
+            f"{sorted(set(GAINS) | _OPTIONS)}"
         )
     G = {**GAINS, **{k: float(v) for k, v in gains.items()}}
     y0, gl = y[0].copy(), y[-1].copy()
@@ -99,7 +102,8 @@ def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_R
     rng = yr.max(axis=0) - yr.min(axis=0)
     fixed_amp = np.abs(g) <= FIXED_RTOL * rng + FIXED_ATOL
     amp = np.where(fixed_amp, np.where(rng > 0, rng, 1.0), g)
-    c, sig = basis.dmp_basis(n_basis, G["alpha_x"], WIDTH.get(method, 1.0) if width is None else width)
+    width = WIDTH.get(method, 1.0) if width is None else width
+    c, sig = basis.dmp_basis(n_basis, G["alpha_x"], width)
     yd = np.gradient(yr, tt, axis=0, edge_order=2)
     ydd = np.gradient(yd, tt, axis=0, edge_order=2)
     x = np.exp(-k * G["alpha_x"] * tt)

@@ -42,7 +42,9 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
         raise PolicyFileError(f"{where}: unknown kind {kind!r}; valid kinds: {sorted(KINDS)}")
     n, N = data["n_dof"], data["n_basis"]
     if not (isinstance(n, int) and isinstance(N, int) and n >= 1 and N >= 1):
-        raise PolicyFileError(f"{where}: n_dof and n_basis must be positive integers; got {n!r}, {N!r}")
+        raise PolicyFileError(
+            f"{where}: n_dof and n_basis must be positive integers; got {n!r}, {N!r}"
+        )
 
     def arr(key: str, shape: tuple[int, ...], dtype: Any = float) -> np.ndarray:
         try:
@@ -63,7 +65,9 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
     kw: dict[str, Any] = {}
     if kind == "dmp":
         if "amplitude" not in extra or "amplitude_fixed" not in extra:
-            raise PolicyFileError(f"{where}: a dmp policy needs extra.amplitude and extra.amplitude_fixed")
+            raise PolicyFileError(
+                f"{where}: a dmp policy needs extra.amplitude and extra.amplitude_fixed"
+            )
         try:
             kw["amplitude"] = np.array(extra["amplitude"], dtype=float)
             kw["amplitude_fixed"] = np.array(extra["amplitude_fixed"], dtype=bool)
@@ -85,7 +89,7 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
 
 
 def load_policy(path: Any) -> Any:
-    """Read a policy file written by :meth:`Policy.save`; PolicyFileError if it does not validate."""
+    """Read a policy file written by :meth:`Policy.save`; PolicyFileError if it is invalid."""
     p = Path(path)
     try:
         text = p.read_text()

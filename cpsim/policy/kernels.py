@@ -19,7 +19,8 @@ row   cp2001                 dmp
 ====  =====================  ==========================
 
 ``P`` packs the scalar gains, already multiplied by the time scale:
-cp2001 ``[a_v, a_y, a_r, a_s, beta, b, a_py, a_pr]``; dmp ``[k, a_z, beta_z, a_x, a_py, a_pr, 0, 0]``.
+cp2001 ``[a_v, a_y, a_r, a_s, beta, b, a_py, a_pr]``;
+dmp ``[k, a_z, beta_z, a_x, a_py, a_pr, 0, 0]``.
 ``CH`` is ``(2, n_basis)``: centres and ``h = 1 / (2 sigma^2)``. ``W`` is ``(n_dof, n_basis)``.
 ``Q`` is a ``(4, 2 n_basis + 4)`` scratch cache of basis terms (see :func:`new_cache`).
 

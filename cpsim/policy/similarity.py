@@ -19,7 +19,8 @@ def similarity(a: Policy, b: Policy) -> float:
     wb = np.asarray(b.weights, dtype=float).ravel()
     if a.weights.shape != b.weights.shape:
         raise InputError(
-            f"cannot compare policies with weights of shapes {a.weights.shape} and {b.weights.shape}"
+            "cannot compare policies with weights of shapes "
+            f"{a.weights.shape} and {b.weights.shape}"
         )
     na, nb = np.linalg.norm(wa), np.linalg.norm(wb)
     if na == 0.0 or nb == 0.0:

@@ -38,7 +38,9 @@ def check_demo(t: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
         bad = ~np.isfinite(a)
         if bad.any():
             idx = np.argwhere(bad)[0].tolist()
-            raise InputError(f"{name} contains NaN or inf (first at index {idx}); all values must be finite")
+            raise InputError(
+                f"{name} contains NaN or inf (first at index {idx}); all values must be finite"
+            )
     dt = np.diff(t)
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0))
