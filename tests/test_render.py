@@ -1,0 +1,143 @@
+"""Rendering, for real with EGL (Mesa's llvmpipe on CI): frames, ghost, cameras, backend errors.
+
+Real runs of ``hold`` and ``hold_open_loop`` cut to 1.5 s (the hold is 0.6–1.4 s) are made once
+per module; frames are small (160 × 120) to keep the whole file fast on 2 cores.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cpsim.errors import RenderError
+from cpsim.render import backend
+from cpsim.render.cameras import NAMED_CAMERAS, parse_camera
+from cpsim.render.frames import FAST, FrameRenderer, RenderSettings, frame_ticks
+from cpsim.render.synthetic import synthetic_result
+
+W, H = 160, 120
+#: Settings with only the ghost among the overlays, so image differences are the ghost's.
+GHOST_ONLY = RenderSettings(paths=False, text=False)
+NO_OVERLAYS = RenderSettings(ghost=False, paths=False, text=False)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    from cpsim.runner import run
+    from cpsim.scenario import load_scenario
+
+    return {name: run(load_scenario(name, {"run.duration_s": 1.5}))
+            for name in ("hold", "hold_open_loop")}
+
+
+def _driven_error(result) -> np.ndarray:
+    joints = result.meta["joints"]
+    idx = [joints.index(j) for j in result.meta["driven"]]
+    return np.abs(result.log["plan_y"] - result.log["q"][:, idx]).max(axis=1)
+
+
+def test_frame_shape_dtype_not_blank_and_moves(runs):
+    with FrameRenderer(runs["hold"], W, H) as fr:
+        a = fr.render(0)
+        b = fr.render(fr.tick_at(0.5))  # mid-reach, before the hold
+        c = fr.render(fr.tick_at(0.5))
+    assert a.shape == (H, W, 3) and a.dtype == np.uint8
+    assert a.std() > 10.0, "frame is blank"
+    assert len(np.unique(a.reshape(-1, 3), axis=0)) > 50
+    moved = np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 30
+    assert moved.sum() > 20, "the arm moved but the frames are the same"
+    np.testing.assert_array_equal(b, c)  # replay is deterministic
+
+
+def test_ghost_only_where_plan_and_state_differ(runs):
+    r = runs["hold_open_loop"]
+    err = _driven_error(r)
+    with FrameRenderer(r, W, H, settings=GHOST_ONLY) as ghost, \
+            FrameRenderer(r, W, H, settings=NO_OVERLAYS) as bare:
+        k0 = 0
+        assert err[k0] < 1e-9
+        assert np.array_equal(ghost.render(k0), bare.render(k0))
+        assert ghost.last_ghost_geoms == 0
+        k1 = ghost.tick_at(1.2)  # held, open loop: the plan runs on without the arm
+        assert err[k1] > 0.05
+        img_g, img_b = ghost.render(k1), bare.render(k1)
+        assert ghost.last_ghost_geoms > 0
+        diff = np.abs(img_g.astype(int) - img_b.astype(int)).max(axis=2) > 20
+        assert diff.sum() > 30
+        # The ghost is blue: the pixels it changes get bluer.
+        assert (img_g[diff][:, 2].astype(int) - img_b[diff][:, 2]).mean() > 0
+
+
+def test_no_ghost_when_plan_equals_state():
+    r = synthetic_result(0.5, lag_s=0.0)
+    with FrameRenderer(r, W, H, settings=GHOST_ONLY) as ghost, \
+            FrameRenderer(r, W, H, settings=NO_OVERLAYS) as bare:
+        for k in (0, 25, 50):
+            assert np.array_equal(ghost.render(k), bare.render(k))
+            assert ghost.last_ghost_geoms == 0
+
+
+def test_overlays_draw_hold_marker_only_while_held(runs):
+    r = runs["hold"]
+    plain = RenderSettings(ghost=False, paths=False, text=False)
+    with FrameRenderer(r, W, H, "closeup", settings=plain) as fr:
+        fr.render(fr.tick_at(1.0))
+        held = fr.scene.ngeom
+        fr.render(fr.tick_at(0.3))
+        free = fr.scene.ngeom
+    assert held == free + 1
+
+
+@pytest.mark.parametrize("camera", [*NAMED_CAMERAS, "free:120,-20,3.5"])
+def test_every_camera_renders(runs, camera):
+    with FrameRenderer(runs["hold"], 64, 48, camera, settings=NO_OVERLAYS) as fr:
+        img = fr.render(0)
+    assert img.shape == (48, 64, 3) and img.std() > 3.0
+
+
+def test_bad_camera_is_one_line():
+    with pytest.raises(RenderError, match=r"unknown camera 'top'; allowed: front, side, "
+                       r"three_quarter, closeup, left_eye, right_eye, free:"):
+        parse_camera("top")
+    with pytest.raises(RenderError, match=r"free camera needs three numbers"):
+        parse_camera("free:1,2")
+    with pytest.raises(RenderError, match=r"elevation 120 deg is outside \[-90, 90\]"):
+        parse_camera("free:0,120,3")
+
+
+@pytest.mark.parametrize("w,h,bad", [(641, 480, "width 641"), (640, 0, "height 0"),
+                                     (8000, 480, "width 8000"), (640.0, 480, "width 640.0")])
+def test_bad_resolution_is_one_line(runs, w, h, bad):
+    with pytest.raises(RenderError, match=rf"^{bad} is not allowed; use an even number of "
+                       r"pixels from 16 to \d+$"):
+        FrameRenderer(runs["hold"], w, h)
+
+
+def test_frame_ticks_follow_fps_and_speed():
+    t = np.arange(1501) * 0.001
+    k = frame_ticks(t, fps=30.0, speed=1.0)
+    assert len(k) == 46 and k[0] == 0 and k[-1] == 1500
+    np.testing.assert_allclose(t[k[:4]], [0, 1 / 30, 2 / 30, 3 / 30], atol=1e-3)
+    assert len(frame_ticks(t, fps=30.0, speed=0.5)) == 91  # slow motion: twice the frames
+
+
+def test_no_backend_names_the_packages(monkeypatch):
+    def fail(name):
+        raise ImportError(f"lib{name} not found")
+
+    monkeypatch.setattr(backend, "_selected", None)
+    monkeypatch.setattr(backend, "_import_context_class", fail)
+    monkeypatch.setattr(backend, "_purge_opengl", lambda: None)
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    with pytest.raises(RenderError) as e:
+        backend.gl_context_class()
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert "libegl1 libgl1-mesa-dri (egl)" in msg and "libosmesa6 (osmesa)" in msg
+    assert "egl: ImportError: libegl not found" in msg
+
+
+def test_backend_is_egl_by_default():
+    assert backend.backend_name() in ("egl", "osmesa")
+    # The default settings are the fast ones the benchmark measures.
+    assert (FAST.offsamples, FAST.shadowsize, FAST.reflection) == (0, 1024, False)
