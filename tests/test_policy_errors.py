@@ -101,6 +101,10 @@ def test_bad_parameters(demo, kw, msg):
 def test_bad_online_and_rollout_arguments(pol):
     with pytest.raises(InputError, match=r"y_actual must have shape \(3,\); got \(2,\)"):
         pol.step(0.001, y_actual=np.zeros(2))
+    before = pol.state()
+    with pytest.raises(InputError, match=r"y_actual must be finite; got .*not advanced"):
+        pol.step(0.001, y_actual=np.array([0.0, np.nan, 0.0]))
+    np.testing.assert_array_equal(pol.state(), before)
     with pytest.raises(InputError, match=r"dt must be > 0 \[s\]; got 0.0"):
         pol.step(0.0)
     with pytest.raises(InputError, match=r"goal must have shape \(3,\) \(one value per DOF\)"):

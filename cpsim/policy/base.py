@@ -257,7 +257,8 @@ class Policy:
             ya = np.ascontiguousarray(y_actual, dtype=np.float64)
             if ya.shape != self._zero.shape:
                 raise InputError(f"y_actual must have shape ({self.n_dof},); got {ya.shape}")
-            self._fn(*self._args, float(dt), ya, 1, self._m)
+            if self._fn(*self._args, float(dt), ya, 1, self._m):
+                raise InputError(f"y_actual must be finite; got {ya} (the state was not advanced)")
         return self._views
 
     def output(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

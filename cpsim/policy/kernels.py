@@ -102,8 +102,10 @@ def _outputs_numpy(kind: int, S, W, CH, Q, P, ya, coupled):
     S[R_OYDD] = ydd
 
 
-def step_numpy(kind: int, S, W, CH, Q, P, dt: float, ya, coupled: int, method: int) -> None:
+def step_numpy(kind: int, S, W, CH, Q, P, dt: float, ya, coupled: int, method: int) -> int:
     """Pure-numpy twin of :func:`step_numba`: advance S by dt in place (kind 0 cp2001, 1 dmp)."""
+    if coupled and not np.all(np.isfinite(ya)):
+        return 1
     e = (ya - S[R_START] - S[R_Y]) if coupled else np.zeros_like(S[R_Y])
     if kind == 0:
         g = S[R_G]
@@ -144,6 +146,7 @@ def step_numpy(kind: int, S, W, CH, Q, P, dt: float, ya, coupled: int, method: i
             new = [X[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(3)]
         S[R_V], S[R_Y], S[R_RHO] = new
     _outputs_numpy(kind, S, W, CH, Q, P, ya, coupled)
+    return 0
 
 
 def rollout_numpy(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
@@ -417,10 +420,17 @@ def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
 
 @njit(cache=True, error_model="numpy")
 def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
-    """Advance the packed state S by dt in place and write the outputs (see module docstring)."""
+    """Advance the packed state S by dt in place and write the outputs (see module docstring).
+
+    Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf."""
+    if coupled:
+        for j in range(S.shape[1]):
+            if not math.isfinite(ya[j]):
+                return 1
     for j in range(S.shape[1]):
         _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j)
         _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+    return 0
 
 
 @njit(cache=True, error_model="numpy")
