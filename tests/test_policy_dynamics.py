@@ -223,3 +223,15 @@ def test_goal_change_mid_movement(demo):
     for _ in range(int(10.0 / 1e-3)):
         y, _, _ = pol.step(1e-3)
     assert np.abs(y - new).max() < 1e-6
+
+
+def test_step_accepts_any_array_like_y_actual(demo):
+    pol = fit(*demo)
+    outs = []
+    for ya in (pol.start + 0.1, list(pol.start + 0.1), np.repeat(pol.start + 0.1, 2)[::2]):
+        pol.reset()
+        for _ in range(50):
+            y, yd, ydd = pol.step(1e-3, y_actual=ya)
+        outs.append(np.concatenate([y, yd, ydd]))
+    np.testing.assert_array_equal(outs[0], outs[1])
+    np.testing.assert_array_equal(outs[0], outs[2])

@@ -15,6 +15,9 @@ import numpy as np
 from cpsim.errors import InputError
 from cpsim.policy import kernels as K
 
+#: The dtype the kernels take (identity-compared in the hot path of ``step``).
+_F64 = np.dtype(np.float64)
+
 
 @dataclass(frozen=True)
 class Rollout:
@@ -124,6 +127,7 @@ class Policy:
         self._S = np.zeros((K.N_ROWS, n))
         self._views = (self._S[K.R_OY], self._S[K.R_OYD], self._S[K.R_OYDD])
         self._zero = np.zeros(n)
+        self._shape = (n,)
         self._bind()
         self.reset()
 
@@ -254,9 +258,12 @@ class Policy:
         if y_actual is None:
             self._fn(*self._args, float(dt), self._zero, 0, self._m)
         else:
-            ya = np.ascontiguousarray(y_actual, dtype=np.float64)
-            if ya.shape != self._zero.shape:
-                raise InputError(f"y_actual must have shape ({self.n_dof},); got {ya.shape}")
+            ya = y_actual
+            # fast path: a float64 ndarray of the right shape goes straight to the kernel
+            if ya.__class__ is not np.ndarray or ya.dtype is not _F64 or ya.shape != self._shape:
+                ya = np.ascontiguousarray(y_actual, dtype=np.float64)
+                if ya.shape != self._shape:
+                    raise InputError(f"y_actual must have shape ({self.n_dof},); got {ya.shape}")
             if self._fn(*self._args, float(dt), ya, 1, self._m):
                 raise InputError(f"y_actual must be finite; got {ya} (the state was not advanced)")
         return self._views
