@@ -72,7 +72,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     paths = write_run(result, out, extra=extra)
     print(f"{scenario.name}: wrote {', '.join(p.name for p in paths.values())} to {out}/")
     _print_summary(result.metrics)
-    return 0
+    # A diverged run is a failed run; its outputs are kept for inspection.
+    return 1 if result.diverged else 0
 
 
 def _video_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -144,8 +145,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
     from cpsim.demo_io import read_demo
     from cpsim.policy import fit
 
+    from cpsim.errors import InputError
+
     t, y, joints = read_demo(args.demo)
-    pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
+    try:
+        pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
+    except InputError as e:
+        raise InputError(f"{args.demo}: {e}") from None
     ro = pol.rollout(dt=args.dt, duration=float(t[-1] - t[0]))
     yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
     rng = np.ptp(y, axis=0)

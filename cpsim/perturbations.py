@@ -25,6 +25,10 @@ from cpsim.scenario.types import Perturbation
 if TYPE_CHECKING:
     from cpsim.runner import Simulation
 
+#: solref of the hold constraints: time constant [s] and damping ratio. Stiffer than MuJoCo's
+#: default (0.02 s) so a held body barely yields to the servo; 4 steps of 1 ms stay stable.
+HOLD_SOLREF = (0.004, 1.0)
+
 
 class Kind:
     """Base class; ``p`` is the validated perturbation."""
@@ -64,6 +68,7 @@ class Hold(Kind):
                                objtype=mujoco.mjtObj.mjOBJ_SITE)
         eq.name1, eq.name2 = f"{self.name}_site", self.p.params["site"]
         eq.active = False
+        eq.solref = HOLD_SOLREF
 
     def bind(self, model: mujoco.MjModel) -> None:
         self.site = model.site(self.p.params["site"]).id
@@ -92,6 +97,7 @@ class JointHold(Kind):
                                objtype=mujoco.mjtObj.mjOBJ_JOINT)
         eq.name1 = self.p.params["joint"]
         eq.active = False
+        eq.solref = HOLD_SOLREF
 
     def bind(self, model: mujoco.MjModel) -> None:
         self.eq = model.equality(f"{self.name}_lock").id

@@ -179,6 +179,8 @@ class Simulation:
         for i, kind in enumerate(self.kinds):
             k0 = int(round(kind.p.start_s / self.dt))
             k1 = int(round(kind.p.stop_s / self.dt))
+            if k1 >= n - 1:
+                k1 = n  # lasts to the end of the run: never stopped
             starts.setdefault(k0, []).append(kind)
             if k1 > k0:
                 stops.setdefault(k1, []).append(kind)
