@@ -4,6 +4,22 @@ Public names: :func:`fit`, :class:`Policy`, :class:`Rollout`, :func:`load_policy
 :func:`similarity`, :func:`classify`, :func:`min_jerk`. Two kinds share one interface:
 ``cp2001`` (the paper's policy, default) and ``dmp`` (the later formulation). The maths
 imports numpy and numba only.
+
+Choices worth knowing (each measured or argued in the module named):
+
+- Phase in normalised form rho = r / g (cp2001): g = 0 stays defined; ``set_goal`` keeps rho
+  and s, so timing continues where it was (:mod:`.cp2001`).
+- Fit time scale: s has decayed to the last centre c_1 = 0.2 when the demo settles within 1 %
+  of its goal (``s_end``, ``reach_tol``); basis widths sigma = 0.5 x centre spacing
+  (cp2001), 0.2 (dmp, rls/lwr) or 1.0 (dmp, lsq), picked on the benchmark demo.
+- RLS: eq. (16) with the corrected denominator and the weighted gain Psi_i P u e (without
+  Psi_i in the gain lambda = 1 would not equal LWR), in a cancellation-free form
+  (:mod:`.learning`, :mod:`.kernels`).
+- ``ydd`` is the derivative of the plan with the coupling term's derivative dropped (the
+  policy does not know the actual velocity); alpha_py is a feedback gain and is not
+  multiplied by ``time_scale`` (:mod:`.kernels`).
+- Each DOF has its own phase (eq. 15 is per DOF); without coupling the phases coincide and
+  the step kernel computes the exponentials once for all DOFs.
 """
 
 from __future__ import annotations
