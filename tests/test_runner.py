@@ -34,8 +34,8 @@ def test_same_scenario_and_seed_give_a_bit_identical_log():
 def test_coupling_lowers_torque_and_the_jump_on_release(holds):
     on, off = (h.metrics for h in holds)
     # Measured on mujoco 4.0.1 / pin 4.1.0: peak torque 62 vs 150 N m (saturated), the gap
-    # between plan and arm just after release 0.037 vs 1.13 rad, the fastest joint just after
-    # release 1.3 vs 17 rad/s.
+    # between plan and arm just after release 0.037 vs 0.80 rad, the fastest joint just after
+    # release 1.3 vs 14 rad/s.
     assert on["peak_torque_nm"] / off["peak_torque_nm"] < 0.5
     assert on["torque_rms_nm"] / off["torque_rms_nm"] < 0.5
     assert on["post_release_tracking_max_rad"] / off["post_release_tracking_max_rad"] < 0.05
