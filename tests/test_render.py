@@ -140,4 +140,55 @@ def test_no_backend_names_the_packages(monkeypatch):
 def test_backend_is_egl_by_default():
     assert backend.backend_name() in ("egl", "osmesa")
     # The default settings are the fast ones the benchmark measures.
-    assert (FAST.offsamples, FAST.shadowsize, FAST.reflection) == (0, 1024, False)
+    assert (FAST.offsamples, FAST.shadows, FAST.reflection) == (0, False, False)
+
+
+def test_quality_presets_render_and_differ(runs):
+    imgs = {}
+    for q in ("fast", "shadows", "mujoco"):
+        with FrameRenderer(runs["hold"], W, H, settings=q) as fr:
+            imgs[q] = fr.render(0).astype(int)
+    assert np.abs(imgs["fast"] - imgs["shadows"]).mean() > 1.0  # the shadow is drawn
+    with pytest.raises(RenderError, match=r"unknown render quality 'best'; allowed: fast, "
+                       r"shadows, mujoco"):
+        FrameRenderer(runs["hold"], W, H, settings="best")
+
+
+def test_osmesa_is_the_fallback(monkeypatch):
+    class FakeContext:
+        def __init__(self, w, h):
+            pass
+
+        def make_current(self):
+            pass
+
+        def free(self):
+            pass
+
+    tried = []
+
+    def importer(name):
+        tried.append(name)
+        if name == "egl":
+            raise OSError("libEGL.so.1: cannot open shared object file")
+        return FakeContext
+
+    monkeypatch.setattr(backend, "_selected", None)
+    monkeypatch.setattr(backend, "_import_context_class", importer)
+    monkeypatch.setattr(backend, "_purge_opengl", lambda: None)
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    assert backend.gl_context_class() == ("osmesa", FakeContext)
+    assert tried == ["egl", "osmesa"]
+
+
+def test_user_choice_of_backend_is_respected(monkeypatch):
+    def fail(name):
+        raise ImportError("no glfw")
+
+    monkeypatch.setattr(backend, "_selected", None)
+    monkeypatch.setattr(backend, "_import_context_class", fail)
+    monkeypatch.setattr(backend, "_purge_opengl", lambda: None)
+    monkeypatch.setenv("MUJOCO_GL", "glfw")
+    with pytest.raises(RenderError, match=r"glfw: ImportError: no glfw\); install the system "
+                       r"packages libglfw3"):
+        backend.gl_context_class()

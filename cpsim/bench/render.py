@@ -1,8 +1,9 @@
 """Benchmark: offscreen rendering (EGL on this machine) and the video of a 3 s scenario.
 
 Rows: frames/s of :class:`~cpsim.render.frames.FrameRenderer` (replay + overlays + GL + read
-back) at 640×480 with the default settings (``FAST``) and with MuJoCo's quality defaults, and
-with the scene's own settings (offsamples 0, shadowsize 1024, reflection, full tessellation);
+back) at 640×480 with the default settings (``FAST``: no shadow, no reflection, no MSAA, 16 × 8
+tessellation), with ``SHADOWS`` (FAST plus the key light's shadow), with the scene's own settings
+(offsamples 0, shadowsize 1024, shadow, reflection, 28 × 16) and with MuJoCo's quality defaults;
 frames/s at 1280×720 (``FAST``); the total time to render and encode the MP4 of the ``hold``
 scenario cut to 3 s (30 frames/s, 640×480; the simulation itself is not counted).
 Each frame rate is the median over blocks of frames (the machine is shared; medians resist the
@@ -18,14 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from cpsim.render.frames import FAST, MUJOCO_DEFAULTS, FrameRenderer, RenderSettings
+from cpsim.render.frames import FAST, MUJOCO_DEFAULTS, SHADOWS, FrameRenderer, RenderSettings
 
 SECTION = "render"
 #: Target of the issue: frames/s at 640×480 on this CPU-only machine.
 TARGET_FPS_640 = 25.0
 #: The scene's own settings: MSAA off, 1024 shadow map, reflection on, full tessellation.
 SCENE_SETTINGS = RenderSettings(offsamples=0, shadowsize=1024, numslices=28, numstacks=16,
-                                reflection=True)
+                                shadows=True, reflection=True)
 
 
 def _result(duration_s: float) -> Any:
@@ -42,7 +43,8 @@ def _result(duration_s: float) -> Any:
 
 
 def _fps(result: Any, width: int, height: int, settings: RenderSettings, n: int,
-         blocks: int) -> float:
+         blocks: int) -> tuple[float, float]:
+    """(median, best) frames/s over ``blocks`` blocks of ``n`` frames spread over the run."""
     with FrameRenderer(result, width, height, "three_quarter", settings) as fr:
         ticks = np.linspace(0, len(fr.t) - 1, n * blocks).astype(int)
         fr.render(int(ticks[0]))  # warm-up (shader compilation, texture upload)
@@ -52,7 +54,7 @@ def _fps(result: Any, width: int, height: int, settings: RenderSettings, n: int,
             for k in ticks[b * n:(b + 1) * n]:
                 fr.render(int(k))
             per.append(n / (time.perf_counter() - t0))
-    return float(np.median(per))
+    return float(np.median(per)), float(np.max(per))
 
 
 def run(quick: bool) -> list[dict]:
@@ -64,24 +66,24 @@ def run(quick: bool) -> list[dict]:
     gl = backend.backend_name()
     note = f"{gl}, three_quarter camera, all overlays, log: {source}"
     rows: list[dict] = []
-    fast = _fps(result, 640, 480, FAST, n, blocks)
+    fast, best = _fps(result, 640, 480, FAST, n, blocks)
     rows.append({"section": SECTION, "name": "frames/s 640x480 (default FAST)", "value": fast,
                  "unit": "frames/s", "target": TARGET_FPS_640, "better": "higher",
-                 "note": f"offsamples 0, shadowsize 1024, shadows on, reflection off, "
-                         f"tessellation 16x8; {note}"})
-    for label, s in (("scene settings", SCENE_SETTINGS), ("MuJoCo defaults", MUJOCO_DEFAULTS),
-                     ("FAST without shadows", RenderSettings(shadows=False))):
-        rows.append({"section": SECTION, "name": f"frames/s 640x480 ({label})",
-                     "value": _fps(result, 640, 480, s, max(n // 2, 5), blocks),
+                 "note": f"offsamples 0, shadows off, reflection off, "
+                         f"tessellation 16x8; best block {best:.1f}; {note}"})
+    for label, s in (("SHADOWS: FAST + shadow", SHADOWS), ("scene settings", SCENE_SETTINGS),
+                     ("MuJoCo defaults", MUJOCO_DEFAULTS)):
+        med, best = _fps(result, 640, 480, s, max(n // 2, 5), blocks)
+        rows.append({"section": SECTION, "name": f"frames/s 640x480 ({label})", "value": med,
                      "unit": "frames/s", "better": "higher",
                      "ratio_to": "frames/s 640x480 (default FAST)",
                      "note": f"offsamples {s.offsamples}, shadowsize {s.shadowsize}, shadows "
                              f"{'on' if s.shadows else 'off'}, reflection "
                              f"{'on' if s.reflection else 'off'}, tessellation "
-                             f"{s.numslices}x{s.numstacks}"})
-    rows.append({"section": SECTION, "name": "frames/s 1280x720 (default FAST)",
-                 "value": _fps(result, 1280, 720, FAST, n, blocks), "unit": "frames/s",
-                 "better": "higher", "note": note})
+                             f"{s.numslices}x{s.numstacks}; best block {best:.1f}"})
+    med, best = _fps(result, 1280, 720, FAST, n, blocks)
+    rows.append({"section": SECTION, "name": "frames/s 1280x720 (default FAST)", "value": med,
+                 "unit": "frames/s", "better": "higher", "note": f"best block {best:.1f}; {note}"})
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         render_video([result], Path(tmp) / "hold.mp4", width=640, height=480, fps=30.0,
@@ -96,4 +98,4 @@ def run(quick: bool) -> list[dict]:
 
 if __name__ == "__main__":
     for r in run(quick=True):
-        print(f"{r['name']:<52} {r['value']:8.2f} {r['unit']}")
+        print(f"{r['name']:<52} {r['value']:8.2f} {r['unit']}  {r.get('note', '')}")

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from cpsim.render.frames import FAST, FrameRenderer, RenderSettings
+from cpsim.render.frames import SHADOWS, FrameRenderer, RenderSettings
 
 #: Size of one key frame [pixels].
 FRAME_W, FRAME_H = 400, 300
@@ -68,11 +68,12 @@ def tile(frames: list[np.ndarray], per_row: int = PER_ROW, gap: int = GAP_PX) ->
 
 
 def write_filmstrip(result: Any, path: Path, *, camera: str = "three_quarter",
-                    settings: RenderSettings = FAST) -> Path:
+                    settings: RenderSettings | str = SHADOWS) -> Path:
     """Write the filmstrip PNG of a run to ``path`` (atomically) and return ``path``.
 
     Each frame is ``FRAME_W`` × ``FRAME_H`` with the time at the top and the event (e.g.
-    ``hold: onset``) at the bottom left; ``PER_ROW`` frames per row.
+    ``hold: onset``) at the bottom left; ``PER_ROW`` frames per row. A handful of frames, so
+    the default keeps the shadow (``SHADOWS``) that the video drops for speed.
     """
     import imageio.v3 as iio
 

@@ -4,10 +4,13 @@ The replay model is rebuilt from ``meta["scene_xml"]`` (the compiled scene with 
 props), so obstacles and hold anchors are where they were. The GL work is one offscreen
 framebuffer per :class:`FrameRenderer`; several renderers (side by side) each own a context.
 
-Speed on Mesa llvmpipe (2 cores, see ``cpsim bench``): the shadow pass and the floor's
-reflection pass dominate, and both redraw every triangle. :data:`FAST` keeps the key light's
-shadow (it shows where the arm is in depth) and drops MSAA, the big shadow map, the floor
-reflection, and half the tessellation of the round geoms (16 × 8 instead of 28 × 16).
+Speed on Mesa llvmpipe (2 cores, ``python scripts/bench.py --sections render``): the key
+light's shadow pass (shadow map plus a second lit pass of the whole scene) costs 2–3× a frame
+without it, the floor's reflection pass about 1.5×, MSAA 4 and the 4096 shadow map of MuJoCo's
+defaults another 2×, and llvmpipe is partly vertex-bound, so the tessellation of the round
+geoms matters too. :data:`FAST` (the default) drops shadows, the reflection and MSAA and halves
+the tessellation (16 × 8 instead of 28 × 16); :data:`SHADOWS` puts the shadow back (about
+half the frame rate); :data:`MUJOCO_DEFAULTS` is MuJoCo's own quality.
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ class RenderSettings:
     shadowsize: int = 1024
     numslices: int = 16
     numstacks: int = 8
-    shadows: bool = True
+    shadows: bool = False
     reflection: bool = False
     ghost: bool = True
     paths: bool = True
@@ -64,11 +67,26 @@ class RenderSettings:
                               "[3, 64] / [1, 64]")
 
 
-#: The default: ≥ 25 frames/s at 640×480 on llvmpipe, shadows kept.
+#: The default: no shadow, no reflection, no MSAA, 16 × 8 tessellation (≥ 25 frames/s at
+#: 640×480 on llvmpipe even with the machine shared).
 FAST = RenderSettings()
+#: FAST with the key light's shadow (1024 map): a depth cue, at about half the frame rate.
+SHADOWS = RenderSettings(shadows=True)
 #: MuJoCo's own quality defaults (MSAA 4, 4096 shadow map, reflections, 28 × 16 tessellation).
 MUJOCO_DEFAULTS = RenderSettings(offsamples=4, shadowsize=4096, numslices=28, numstacks=16,
-                                 reflection=True)
+                                 shadows=True, reflection=True)
+#: Settings by name (for a ``--quality`` option).
+PRESETS: dict[str, RenderSettings] = {"fast": FAST, "shadows": SHADOWS,
+                                      "mujoco": MUJOCO_DEFAULTS}
+
+
+def resolve_settings(settings: RenderSettings | str) -> RenderSettings:
+    """A RenderSettings, or the preset of that name (fast, shadows, mujoco)."""
+    if isinstance(settings, RenderSettings):
+        return settings
+    if settings not in PRESETS:
+        raise RenderError(f"unknown render quality {settings!r}; allowed: {', '.join(PRESETS)}")
+    return PRESETS[settings]
 
 
 def check_size(width: Any, height: Any) -> None:
@@ -114,7 +132,7 @@ class FrameRenderer:
         result: a RunResult (``log`` arrays and ``meta``), e.g. from ``runner.run`` or ``load_log``.
         width, height: frame size [pixels].
         camera: a CLI camera name (see :mod:`cpsim.render.cameras`) or a parsed CameraSpec.
-        settings: quality and overlays.
+        settings: quality and overlays, or a preset name (fast, shadows, mujoco).
         label: the title in the text overlay (default: scenario name and coupling on/off).
 
     Use as a context manager, or call :meth:`close`.
@@ -122,8 +140,9 @@ class FrameRenderer:
 
     def __init__(self, result: Any, width: int = 640, height: int = 480,
                  camera: str | CameraSpec = "three_quarter",
-                 settings: RenderSettings = FAST, label: str | None = None):
+                 settings: RenderSettings | str = FAST, label: str | None = None):
         check_size(width, height)
+        settings = resolve_settings(settings)
         self.width, self.height, self.settings = width, height, settings
         self.log, self.meta = result.log, result.meta
         self.t = np.asarray(self.log["t"], dtype=float)
@@ -273,5 +292,5 @@ def frame_ticks(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
     return np.clip(np.searchsorted(t, times - 1e-9), 0, len(t) - 1)
 
 
-__all__ = ["FAST", "MUJOCO_DEFAULTS", "FrameRenderer", "RenderSettings", "check_size",
-           "frame_ticks"]
+__all__ = ["FAST", "MUJOCO_DEFAULTS", "PRESETS", "SHADOWS", "FrameRenderer", "RenderSettings",
+           "check_size", "frame_ticks", "resolve_settings"]

@@ -33,8 +33,10 @@ PLAN_PATH_RGBA = np.array([0.25, 0.55, 1.0, 1.0], dtype=np.float32)
 ACTUAL_PATH_RGBA = np.array([1.0, 0.55, 0.1, 1.0], dtype=np.float32)
 #: Width of the path lines [pixels] (mjGEOM_LINE).
 PATH_WIDTH_PX = 3.0
-#: Sampling of the hand paths [s]; also bounds the number of line segments.
+#: Sampling of the hand paths [s], and the most line segments per path (each segment is a
+#: geom drawn in every pass; 2 × 300 segments cost about 8 ms a frame on llvmpipe).
 PATH_DT_S = 0.02
+PATH_MAX_SEGMENTS = 80
 #: Arrow length per newton [m/N], and its bounds [m]; shaft width [m].
 ARROW_M_PER_N = 0.01
 ARROW_LEN_M = (0.12, 0.5)
@@ -125,7 +127,7 @@ class Overlays:
     def _paths(self) -> None:
         t = self.log["t"]
         dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
-        step = max(int(round(PATH_DT_S / dt)), 1)
+        step = max(int(round(PATH_DT_S / dt)), -(-len(t) // PATH_MAX_SEGMENTS), 1)
         self.path_ticks = np.arange(0, len(t), step)
         self.path_actual = np.zeros((len(self.path_ticks), 3))
         self.path_plan = np.zeros((len(self.path_ticks), 3))
@@ -156,6 +158,10 @@ class Overlays:
                               (self.path_actual, ACTUAL_PATH_RGBA)):
                 for a, b in zip(pts[:n - 1], pts[1:n], strict=True):
                     add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX, a, b, rgba)
+            if n:  # close the gap between the last sample and the hand now
+                add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX,
+                              self.path_actual[n - 1], data.site_xpos[self.hand_site],
+                              ACTUAL_PATH_RGBA)
         active = self.log.get("active")
         for i, p in enumerate(self.perts):
             if active is None or i >= active.shape[1] or not active[k, i]:

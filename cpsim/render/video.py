@@ -21,7 +21,8 @@ import numpy as np
 
 from cpsim.errors import RenderError
 from cpsim.render.cameras import parse_camera
-from cpsim.render.frames import FAST, FrameRenderer, RenderSettings, check_size, frame_ticks
+from cpsim.render.frames import (FAST, FrameRenderer, RenderSettings, check_size, frame_ticks,
+                                 resolve_settings)
 
 #: Frame rate limits [frames/s] and playback speed limits (0.5 = half speed).
 FPS_RANGE = (1.0, 120.0)
@@ -79,7 +80,7 @@ def _writer(path: Path, fps: float) -> Any:
 
 def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three_quarter",
                  width: int = 640, height: int = 480, fps: float = 30.0, speed: float = 1.0,
-                 settings: RenderSettings = FAST, progress: bool = True) -> Path:
+                 settings: RenderSettings | str = FAST, progress: bool = True) -> Path:
     """Render the video of one run, or of several runs side by side, to ``out_path``.
 
     results: RunResults (``log`` and ``meta``); with several, each panel is ``width`` ×
@@ -88,6 +89,7 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
         run (a shorter one holds its last frame).
     out_path: ``.mp4`` (H.264) or ``.gif``.
     fps: frames per second of the video; speed: simulated seconds per video second.
+    settings: quality and overlays, or a preset name: fast (default), shadows, mujoco.
     Returns ``out_path``. Progress goes to stderr.
 
     Raises:
@@ -100,6 +102,7 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
     if not results:
         raise RenderError("no run to render")
     spec = parse_camera(camera)
+    settings = resolve_settings(settings)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     renderers: list[FrameRenderer] = []
     fd, tmp_name = tempfile.mkstemp(prefix=f".{out_path.stem}.", suffix=out_path.suffix,
