@@ -6,6 +6,7 @@ per module; frames are small (160 × 120) to keep the whole file fast on 2 cores
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -192,3 +193,34 @@ def test_user_choice_of_backend_is_respected(monkeypatch):
     with pytest.raises(RenderError, match=r"glfw: ImportError: no glfw\); install the system "
                        r"packages libglfw3"):
         backend.gl_context_class()
+
+
+def _decor(scene, geom_type):
+    return [scene.geoms[i] for i in range(scene.ngeom)
+            if scene.geoms[i].type == geom_type
+            and scene.geoms[i].category == mujoco.mjtCatBit.mjCAT_DECOR]
+
+
+def test_target_marker_force_arrow_and_paths():
+    push = {"kind": "push", "start_s": 0.2, "stop_s": 0.3, "label": "push", "body": "r_hand",
+            "force_n": [0.0, 0.0, -40.0], "torque_nm": [0.0, 0.0, 0.0]}
+    r = synthetic_result(0.5, lag_s=0.2, perturbations=[push])
+    with FrameRenderer(r, W, H, settings=RenderSettings(ghost=False, text=False)) as fr:
+        fr.render(fr.tick_at(0.25))
+        spheres = _decor(fr.scene, mujoco.mjtGeom.mjGEOM_SPHERE)
+        assert any(np.allclose(g.pos, r.meta["target_xyz"]) for g in spheres)
+        arrows = _decor(fr.scene, mujoco.mjtGeom.mjGEOM_ARROW)
+        assert len(arrows) == 1
+        hand = fr.data.xipos[fr.model.body("r_hand").id]
+        np.testing.assert_allclose(arrows[0].pos, hand - [0, 0, -0.4], atol=1e-9)  # from above
+        lines = len(_decor(fr.scene, mujoco.mjtGeom.mjGEOM_LINE))
+        fr.render(fr.tick_at(0.45))  # push over: no arrow
+        assert not _decor(fr.scene, mujoco.mjtGeom.mjGEOM_ARROW)
+        assert fr.overlays.path_apart.any() and lines > 0
+    same = synthetic_result(0.5, lag_s=0.0)
+    with FrameRenderer(same, W, H, settings=RenderSettings(ghost=False, text=False)) as fr:
+        fr.render(len(fr.t) - 1)
+        n_samples = int(np.searchsorted(fr.overlays.path_ticks, len(fr.t) - 1, side="right"))
+        # plan == state: only the actual path (segments + the closing one), no planned path
+        assert not fr.overlays.path_apart.any()
+        assert len(_decor(fr.scene, mujoco.mjtGeom.mjGEOM_LINE)) == n_samples

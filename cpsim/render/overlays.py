@@ -3,7 +3,7 @@
 - the target (goal) marker of the right fingertip, and the switched target after a goal switch;
 - a translucent ghost of the planned posture, drawn only for the geoms whose planned pose differs
   from the actual one (so it shows exactly the gap that the coupling closes);
-- the hand's planned and actual paths up to the current time;
+- the hand's actual path up to the current time, and its planned path where the two differ;
 - an arrow on a pushed body while the push is active (pointing along the force);
 - a marker on a held body (or the anchor of a held joint) while it is held.
 
@@ -131,6 +131,7 @@ class Overlays:
         self.path_ticks = np.arange(0, len(t), step)
         self.path_actual = np.zeros((len(self.path_ticks), 3))
         self.path_plan = np.zeros((len(self.path_ticks), 3))
+        self.path_apart = np.zeros(len(self.path_ticks), dtype=bool)
         if self.hand_site < 0:
             return
         m, d = self.model, self.ghost
@@ -144,6 +145,7 @@ class Overlays:
                 d.qpos[:] = self.planned_qpos(k, base)
                 mujoco.mj_kinematics(m, d)
             self.path_plan[j] = d.site_xpos[self.hand_site]
+        self.path_apart = np.linalg.norm(self.path_plan - self.path_actual, axis=1) > GHOST_TOL_M
 
     def add(self, scene: mujoco.MjvScene, data: mujoco.MjData, k: int, *, ghost: bool = True,
             paths: bool = True) -> int:
@@ -154,10 +156,14 @@ class Overlays:
         self._targets(scene, t)
         if paths and self.hand_site >= 0:
             n = int(np.searchsorted(self.path_ticks, k, side="right"))
-            for pts, rgba in ((self.path_plan, PLAN_PATH_RGBA),
-                              (self.path_actual, ACTUAL_PATH_RGBA)):
-                for a, b in zip(pts[:n - 1], pts[1:n], strict=True):
-                    add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX, a, b, rgba)
+            apart = self.path_apart
+            for j in range(n - 1):  # the planned path only where it leaves the actual one
+                if apart[j] or apart[j + 1]:
+                    add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX,
+                                  self.path_plan[j], self.path_plan[j + 1], PLAN_PATH_RGBA)
+            for a, b in zip(self.path_actual[:n - 1], self.path_actual[1:n], strict=True):
+                add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX, a, b,
+                              ACTUAL_PATH_RGBA)
             if n:  # close the gap between the last sample and the hand now
                 add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX,
                               self.path_actual[n - 1], data.site_xpos[self.hand_site],
