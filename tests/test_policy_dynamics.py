@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cpsim.policy import fit, min_jerk
+from cpsim.policy.cp2001 import critically_damped
 from cpsim.policy.demo import bench_demo
 
 
@@ -26,16 +27,16 @@ def test_critically_damped_with_zero_weights(demo):
     k = pol.time_scale
     ro = pol.rollout(dt=1e-3, duration=6.0)
     # alpha_v beta alpha_y = (alpha_v/2)^2 = 4: y'' + 2w y' + w^2 (y - g) = 0 with w = 2k
-    w = 2.0 * k
+    y, yd, ydd = critically_damped(ro.t, pol.goal - pol.start, 2.0 * k)
+    assert np.abs(ro.y - (pol.start + y)).max() < 1e-10
+    assert np.abs(ro.yd - yd).max() < 1e-9
+    assert np.abs(ro.ydd - ydd).max() < 1e-8
+    # and by hand at one instant: t = 1/w, y = g (1 - 2/e)
+    i = int(round(1.0 / (2.0 * k) / 1e-3))
+    t1 = ro.t[i]
     g = pol.goal - pol.start
-    t = ro.t[:, None]
-    y_exact = pol.start + g * (1.0 - (1.0 + w * t) * np.exp(-w * t))
-    yd_exact = g * w * w * t * np.exp(-w * t)
-    assert np.abs(ro.y - y_exact).max() < 1e-10
-    assert np.abs(ro.yd - yd_exact).max() < 1e-9
-    # ydd from the analytic derivative
-    ydd_exact = g * w * w * (1.0 - w * t) * np.exp(-w * t)
-    assert np.abs(ro.ydd - ydd_exact).max() < 1e-8
+    w = 2.0 * k
+    assert np.abs(ro.y[i] - pol.start - g * (1 - (1 + w * t1) * np.exp(-w * t1))).max() < 1e-10
 
 
 def test_equilibrium_and_lyapunov(demo):

@@ -39,6 +39,19 @@ _OPTIONS = {"lam", "ridge", "s_end", "reach_tol", "width", "c_first", "c_last", 
             "alpha_pr", "time_scale", "backend", "integrator"}
 
 
+def critically_damped(t: np.ndarray, g: np.ndarray, omega: float) -> tuple[np.ndarray, ...]:
+    """Analytic (y, yd, ydd) of eq. (1)-(2) with w = 0, from rest at y = 0, each (T, n_dof).
+
+    With w = 0, y'' = a_y a_v beta (g - y) - a_v y'; alpha_v beta alpha_y = (alpha_v / 2)^2 makes
+    it critically damped with omega = alpha_v / 2 (times the time scale):
+    y = g (1 - (1 + omega t) e^(-omega t)). t: (T,) [s]; g: (n_dof,) goal - start.
+    """
+    t = np.asarray(t, dtype=float)[:, None]
+    e = np.exp(-omega * t)
+    return (g * (1.0 - (1.0 + omega * t) * e), g * omega**2 * t * e,
+            g * omega**2 * (1.0 - omega * t) * e)
+
+
 @dataclass(eq=False)
 class CP2001Policy(Policy):
     """Policy of kind ``cp2001`` (see module docstring)."""
