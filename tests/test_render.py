@@ -14,6 +14,7 @@ from cpsim.errors import RenderError
 from cpsim.render import backend
 from cpsim.render.cameras import NAMED_CAMERAS, parse_camera
 from cpsim.render.frames import FAST, FrameRenderer, RenderSettings, frame_ticks
+from cpsim.render.overlays import PATH_GEOM
 from cpsim.render.synthetic import synthetic_result
 
 W, H = 160, 120
@@ -213,7 +214,7 @@ def test_target_marker_force_arrow_and_paths():
         assert len(arrows) == 1
         hand = fr.data.xipos[fr.model.body("r_hand").id]
         np.testing.assert_allclose(arrows[0].pos, hand - [0, 0, -0.4], atol=1e-9)  # from above
-        lines = len(_decor(fr.scene, mujoco.mjtGeom.mjGEOM_LINE))
+        lines = len(_decor(fr.scene, PATH_GEOM))
         fr.render(fr.tick_at(0.45))  # push over: no arrow
         assert not _decor(fr.scene, mujoco.mjtGeom.mjGEOM_ARROW)
         assert fr.overlays.path_apart.any() and lines > 0
@@ -223,4 +224,4 @@ def test_target_marker_force_arrow_and_paths():
         n_samples = int(np.searchsorted(fr.overlays.path_ticks, len(fr.t) - 1, side="right"))
         # plan == state: only the actual path (segments + the closing one), no planned path
         assert not fr.overlays.path_apart.any()
-        assert len(_decor(fr.scene, mujoco.mjtGeom.mjGEOM_LINE)) == n_samples
+        assert len(_decor(fr.scene, PATH_GEOM)) == n_samples

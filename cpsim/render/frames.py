@@ -31,6 +31,9 @@ from cpsim.render.overlays import Overlays
 MIN_SIZE_PX = 16
 MAX_WIDTH_PX = 3840
 MAX_HEIGHT_PX = 2160
+#: Opacity of an obstacle while passable / solid (as in cpsim.perturbations; the saved scene
+#: keeps whichever the run ended with).
+OBSTACLE_ALPHA = (0.35, 0.9)
 #: Extra scene slots for overlays (ghost, paths, markers) beyond the model's own geoms.
 OVERLAY_GEOMS = 1500
 
@@ -170,7 +173,6 @@ class FrameRenderer:
                                                  f"cpsim_{p['label']}_geom"))
                            for i, p in enumerate(self.meta.get("perturbations", []))
                            if p["kind"] == "obstacle"]
-        self._obstacle_alpha = {g: float(m.geom_rgba[g, 3]) for _, g in self._obstacles if g >= 0}
         name = self.meta.get("name", "run")
         coupling = self.meta.get("coupling")
         self.label = label if label is not None else (
@@ -220,7 +222,7 @@ class FrameRenderer:
         active = self.log.get("active")
         for i, g in self._obstacles:
             if g >= 0 and active is not None and i < active.shape[1]:
-                self.model.geom_rgba[g, 3] = 0.9 if active[k, i] else self._obstacle_alpha[g]
+                self.model.geom_rgba[g, 3] = OBSTACLE_ALPHA[bool(active[k, i])]
 
     def render(self, k: int, *, caption: str | None = None) -> np.ndarray:
         """The frame at log row k: (height, width, 3) uint8, a new array.

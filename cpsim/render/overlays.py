@@ -31,10 +31,12 @@ TARGET_RADIUS_M = 0.025
 #: RGBA of the planned and actual hand paths.
 PLAN_PATH_RGBA = np.array([0.25, 0.55, 1.0, 1.0], dtype=np.float32)
 ACTUAL_PATH_RGBA = np.array([1.0, 0.55, 0.1, 1.0], dtype=np.float32)
-#: Width of the path lines [pixels] (mjGEOM_LINE).
-PATH_WIDTH_PX = 3.0
+#: The paths are thin capsules (lit like the robot, so they keep their colour with and without
+#: the shadow pass, unlike unlit-normal lines); radius [m].
+PATH_GEOM = mujoco.mjtGeom.mjGEOM_CAPSULE
+PATH_RADIUS_M = 0.006
 #: Sampling of the hand paths [s], and the most line segments per path (each segment is a
-#: geom drawn in every pass; 2 × 300 segments cost about 8 ms a frame on llvmpipe).
+#: geom drawn in every pass; 2 × 300 line segments cost about 8 ms a frame on llvmpipe).
 PATH_DT_S = 0.02
 PATH_MAX_SEGMENTS = 80
 #: Arrow length per newton [m/N], and its bounds [m]; shaft width [m].
@@ -74,8 +76,6 @@ def add_connector(scene: mujoco.MjvScene, kind: int, width: float, a: np.ndarray
         mujoco.mjv_initGeom(g, kind, _ZERO3, _ZERO3, _EYE3, rgba)
         mujoco.mjv_connector(g, kind, width, np.asarray(a, float), np.asarray(b, float))
         g.category = mujoco.mjtCatBit.mjCAT_DECOR
-        if kind == mujoco.mjtGeom.mjGEOM_LINE:
-            g.emission = 0.4  # half-lit: the path keeps its colour from every side
 
 
 class Overlays:
@@ -159,13 +159,13 @@ class Overlays:
             apart = self.path_apart
             for j in range(n - 1):  # the planned path only where it leaves the actual one
                 if apart[j] or apart[j + 1]:
-                    add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX,
+                    add_connector(scene, PATH_GEOM, PATH_RADIUS_M,
                                   self.path_plan[j], self.path_plan[j + 1], PLAN_PATH_RGBA)
             for a, b in zip(self.path_actual[:n - 1], self.path_actual[1:n], strict=True):
-                add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX, a, b,
+                add_connector(scene, PATH_GEOM, PATH_RADIUS_M, a, b,
                               ACTUAL_PATH_RGBA)
             if n:  # close the gap between the last sample and the hand now
-                add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, PATH_WIDTH_PX,
+                add_connector(scene, PATH_GEOM, PATH_RADIUS_M,
                               self.path_actual[n - 1], data.site_xpos[self.hand_site],
                               ACTUAL_PATH_RGBA)
         active = self.log.get("active")
