@@ -18,6 +18,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from cpsim import constants
+
 #: A geom is ghosted when its planned pose is this far from the actual one [m] (centre offset
 #: plus bounding radius times the rotation difference).
 GHOST_TOL_M = 0.005
@@ -87,6 +89,7 @@ class Overlays:
         meta: the run's metadata (``driven``, ``perturbations``, ``target_xyz``, ...).
         qpos_adr: qpos address of each logged joint, (30,).
         driven_idx: index into the logged joints of each driven joint, (n_driven,).
+        geomgroup: the MjvOption's visible geom groups, (6,); only visible geoms are ghosted.
     """
 
     def __init__(self, model: mujoco.MjModel, log: dict[str, np.ndarray], meta: dict[str, Any],
@@ -107,7 +110,7 @@ class Overlays:
                         for p in self.perts}
         self._sites = {p["label"]: _id(model, mujoco.mjtObj.mjOBJ_SITE, p.get("site"))
                        for p in self.perts}
-        hand = meta.get("hand_site") or "r_fingertip_site"
+        hand = meta.get("hand_site") or constants.R_FINGERTIP
         self.hand_site = _id(model, mujoco.mjtObj.mjOBJ_SITE, hand)
         self.target = None if meta.get("target_xyz") is None else np.array(meta["target_xyz"])
         self.switches = [(p["start_s"], np.array(xyz)) for i, p in enumerate(self.perts)
