@@ -1,0 +1,113 @@
+"""The ``cpsim dataset`` and ``cpsim reproduce`` subcommands (registered by cpsim/cli.py)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from cpsim.errors import InputError
+
+
+def _progress(t0: float):
+    def show(msg: str) -> None:
+        sys.stderr.write(f"[{time.perf_counter() - t0:6.1f} s] {msg}\n")
+        sys.stderr.flush()
+    return show
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from cpsim.reaching.dataset import make_dataset, save_dataset
+
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    show = _progress(time.perf_counter())
+    show(f"making the reaching dataset (seed {args.seed})")
+    ds = make_dataset(args.seed)
+    npz, csv = save_dataset(ds, args.out)
+    show(f"wrote {npz} and {csv} ({len(ds.trials)} movements)")
+    print(npz)
+    print(csv)
+    return 0
+
+
+def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
+              dataset_path: str | Path | None = None, progress: Any = None) -> dict[str, Any]:
+    """The whole reproduction into ``out``: dataset, figures, report.md, report.json.
+
+    Returns the report dict. ``progress``: callable(str) for messages (default: silent).
+    """
+    from cpsim.reaching.dataset import load_dataset, make_dataset, save_dataset
+    from cpsim.reaching.experiment import Config, run_experiment
+    from cpsim.reaching.figures import all_figures
+    from cpsim.reaching.report import build_report, write_report
+
+    t0 = time.perf_counter()
+    show = progress or (lambda _m: None)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tm: dict[str, float] = {}
+    if dataset_path is not None:
+        show(f"reading the dataset {dataset_path}")
+        ds = load_dataset(dataset_path)
+    else:
+        show(f"making the reaching dataset (seed {seed})")
+        ds = make_dataset(seed)
+        save_dataset(ds, out / "dataset.npz")
+    tm["dataset_s"] = time.perf_counter() - t0
+    (out / "policies").mkdir(exist_ok=True)
+    res = run_experiment(ds, Config(physical=physical), progress=show, workdir=out / "policies")
+    for k, tr in enumerate(ds.trials):
+        if tr.rep == 0:
+            h, v = tr.label_cm
+            res.policies[k].save(out / "policies" / f"policy_{h:g}_{v:g}_rep0.json")
+    show("drawing the figures")
+    t1 = time.perf_counter()
+    figs = all_figures(res, out)
+    tm["figures_s"] = time.perf_counter() - t1
+    tm["reproduce_s"] = time.perf_counter() - t0
+    write_report(res, out, figs, tm)
+    show(f"wrote {out / 'report.md'} and {out / 'report.json'} "
+         f"({time.perf_counter() - t0:.1f} s in all)")
+    return build_report(res, tm)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.dataset is not None and not Path(args.dataset).is_file():
+        raise InputError(f"--dataset {args.dataset}: no such file")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a directory")
+    rep = reproduce(out, seed=args.seed, physical=not args.no_physical,
+                    dataset_path=args.dataset, progress=_progress(time.perf_counter()))
+    nb = rep["neighbours"]
+    print(f"fit nrmse mean {rep['fit']['nrmse_mean']:.4f} max {rep['fit']['nrmse_max']:.4f}; "
+          f"vertical/horizontal: prediction error {nb['prediction_error_vertical_over_horizontal']:.3f}, "
+          f"correlation {nb['correlation_vertical_over_horizontal']:.3f}; "
+          f"classification target {rep['classification']['accuracy']['target']:.3f} "
+          f"column {rep['classification']['accuracy']['column']:.3f}")
+    print(out / "report.md")
+    return 0
+
+
+def add_parser(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
+    """Add subcommand ``name`` ("dataset" or "reproduce") to the argparse subparsers ``sub``."""
+    p = sub.add_parser(name, help=help, description=help)
+    p.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
+    if name == "dataset":
+        p.add_argument("--out", required=True,
+                       help="output file; writes <stem>.npz and <stem>.csv")
+        p.set_defaults(func=cmd_dataset)
+    elif name == "reproduce":
+        p.add_argument("--out", required=True, help="output directory")
+        p.add_argument("--dataset", help="use this dataset NPZ instead of generating one")
+        p.add_argument("--no-physical", action="store_true",
+                       help="skip the replay on the simulated humanoid")
+        p.set_defaults(func=cmd_reproduce)
+    else:
+        raise ValueError(f"cpsim.reaching.cli has no subcommand {name!r}")
+    return p
