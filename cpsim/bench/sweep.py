@@ -1,0 +1,121 @@
+"""Benchmark: a 16-run sweep serially and on a 2-worker Dask ``LocalCluster``.
+
+Sweep: the shipped ``push`` scenario (3.5 s; 1 s with --quick), push magnitude (4) x onset (2)
+x coupling on/off. Both sides are timed warm: the serial side after one run in this process,
+the Dask side after every worker has done one run (numba's kernels and the model are loaded
+once per process; that start-up is reported on its own row, with the cluster's start).
+
+Dask's per-run overhead is what the cluster adds beyond the runs' own compute:
+(workers x sweep wall time - sum of the runs' wall times on the workers) / runs; a no-op
+task's round trip (submit, run, result) is reported beside it.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+SECTION = "sweep"
+#: Worker processes of the local cluster (this machine kind has 2 cores).
+WORKERS = 2
+
+
+def _noop(x: int) -> int:
+    return x
+
+
+def _spec(duration_s: float) -> Any:
+    from cpsim.sweep.spec import sweep_from_dict
+
+    return sweep_from_dict({
+        "sweep": {"name": "bench16", "scenario": "push", "coupling": [True, False]},
+        "set": {"run.duration_s": duration_s},
+        "vary": [
+            {"key": "perturbation.0.force_n", "name": "push_n",
+             "values": [50.0, 100.0, 150.0, 200.0], "direction": [0.0, 1.0, 1.0]},
+            {"key": "perturbation.0.start_s", "name": "onset_s", "values": [0.3, 0.6],
+             "follow": {"perturbation.0.stop_s": 0.2}},
+        ],
+    }, source="bench16")
+
+
+def run(quick: bool) -> list[dict]:
+    """Measure and return benchmark rows (see cpsim.bench)."""
+    from cpsim.sweep.execute import dask_client, run_dask, run_one, warm_up
+    from cpsim.sweep.plan import expand
+    from cpsim.sweep.results import METRIC_COLUMNS
+
+    duration = 1.0 if quick else 3.5
+    runs = expand(_spec(duration))
+    n = len(runs)
+
+    repeats = 1 if quick else 2
+
+    def serial() -> float:
+        t0 = time.perf_counter()
+        for r in runs:
+            serial_rows[r.run_id] = run_one(r)
+        return time.perf_counter() - t0
+
+    # Serial, warm; timed again after the Dask side (the machine's load drifts), best kept.
+    run_one(runs[0])
+    serial_rows: dict[str, dict] = {}
+    t_serials = [serial()]
+
+    # Dask: start the cluster, warm every worker, then the same 16 runs.
+    t0 = time.perf_counter()
+    with dask_client(workers=WORKERS) as client:
+        client.wait_for_workers(WORKERS)
+        t_start = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        client.run(warm_up, runs[0].scenario)
+        t_warm = time.perf_counter() - t0
+        dask_rows: dict[str, dict] = {}
+        t_dasks, computes = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            run_dask(runs, lambda row: dask_rows.__setitem__(row["run_id"], row), client)
+            t_dasks.append(time.perf_counter() - t0)
+            computes.append(sum(r["wall_s"] for r in dask_rows.values()))
+        # Round trip of a task that does nothing, one at a time.
+        trips = []
+        for i in range(5 if quick else 30):
+            t1 = time.perf_counter()
+            client.submit(_noop, i, pure=False).result()
+            trips.append(time.perf_counter() - t1)
+    for _ in range(repeats - 1):
+        t_serials.append(serial())
+    t_serial = min(t_serials)
+    best = int(np.argmin(t_dasks))
+    t_dask, compute = t_dasks[best], computes[best]
+    overhead_ms = (WORKERS * t_dask - compute) / n * 1e3
+    same = all({k: dask_rows[i][k] for k in METRIC_COLUMNS}
+               == {k: serial_rows[i][k] for k in METRIC_COLUMNS} for i in serial_rows)
+    ok = sum(r["status"] == "ok" for r in dask_rows.values())
+    per_run_serial = t_serial / n
+    return [
+        {"section": SECTION, "name": f"{n}-run sweep, serial", "value": t_serial, "unit": "s",
+         "note": f"push scenario {duration:g} s, {per_run_serial * 1e3:.0f} ms per run, "
+                 f"warm process; best of {', '.join(f'{t:.2f}' for t in t_serials)} s"},
+        {"section": SECTION, "name": f"{n}-run sweep, Dask {WORKERS} workers", "value": t_dask,
+         "unit": "s", "note": f"LocalCluster processes, warm workers; best of "
+                 f"{', '.join(f'{t:.2f}' for t in t_dasks)} s; {ok}/{n} ok; metrics "
+                 f"{'identical to' if same else 'DIFFER from'} serial"},
+        {"section": SECTION, "name": "speed-up (serial / Dask)", "value": t_serial / t_dask,
+         "unit": "x", "target": 1.8, "better": "higher",
+         "note": f"{WORKERS} worker processes, 1 thread each"},
+        {"section": SECTION, "name": "Dask overhead per run", "value": overhead_ms,
+         "unit": "ms", "note": f"({WORKERS} x wall - sum of run times) / runs; run times sum "
+                 f"to {compute:.2f} s"},
+        {"section": SECTION, "name": "no-op task round trip", "value":
+         float(np.median(trips)) * 1e3, "unit": "ms", "note": "submit + result, one at a time"},
+        {"section": SECTION, "name": "cluster start", "value": t_start, "unit": "s",
+         "note": f"LocalCluster({WORKERS} processes) up; worker warm-up (imports, numba cache, "
+                 f"first run) another {t_warm:.2f} s"},
+        {"section": SECTION, "name": "cold Dask sweep", "value": t_start + t_warm + t_dask,
+         "unit": "s", "note": "cluster start + warm-up + sweep (what a one-off CLI call "
+                 "pays); speed-up vs serial "
+                 f"{t_serial / (t_start + t_warm + t_dask):.2f}x"},
+    ]

@@ -1,0 +1,177 @@
+"""Run a sweep's runs serially or on Dask, handing each row back as soon as its run finishes.
+
+Dask: with no scheduler address a ``LocalCluster`` of N single-threaded worker *processes* is
+started (simulation is Python-heavy and holds the GIL, so threads would not help); with an
+address, runs go to that existing cluster (``Client(address)``); its workers need cpsim and
+any policy files the scenarios name.
+
+A run that raises, or whose worker dies, becomes a row with ``status = "error"`` and the
+message; a diverged run is a row with ``status = "diverged"``. The sweep always goes on.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from cpsim.errors import CpsimError
+from cpsim.sweep.plan import RunSpec
+from cpsim.sweep.results import METRIC_COLUMNS
+
+#: Called with each finished row, in completion order.
+OnRow = Callable[[dict[str, Any]], None]
+
+
+def _base_row(run: RunSpec) -> dict[str, Any]:
+    return {"run_id": run.run_id, "index": run.index, **run.values, "seed": run.seed,
+            "coupling": run.coupling, **dict.fromkeys(METRIC_COLUMNS)}
+
+
+def _one_line(e: BaseException) -> str:
+    msg = " ".join(str(e).split())
+    return f"{type(e).__name__}: {msg}" if msg else type(e).__name__
+
+
+def run_one(run: RunSpec) -> dict[str, Any]:
+    """Run one sweep run and return its row; never raises (an exception becomes the row's error).
+
+    This is the function the Dask workers execute; it imports the runner lazily so a worker
+    pays the import once, on its first run.
+    """
+    row = _base_row(run)
+    t0 = time.perf_counter()
+    try:
+        from cpsim.runner import run as run_scenario
+
+        result = run_scenario(run.scenario, seed=run.seed, coupling=run.coupling)
+        m = result.metrics
+        row.update({k: m.get(k) for k in METRIC_COLUMNS})
+        if m.get("diverged"):
+            row["status"] = "diverged"
+            row["error"] = f"diverged at {m.get('diverged_at_s')} s"
+        else:
+            row["status"] = "ok"
+            row["error"] = None
+    except Exception as e:  # noqa: BLE001 - any failure of one run is recorded, not raised
+        row["status"] = "error"
+        row["error"] = _one_line(e)
+        row["traceback"] = traceback.format_exc(limit=8)
+    row["wall_s"] = time.perf_counter() - t0
+    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    return row
+
+
+def warm_up(scenario: Any = None) -> int:
+    """Import the runner (and run a tiny scenario if given) so later runs pay no start-up cost."""
+    from cpsim.runner import run as run_scenario
+
+    if scenario is not None:
+        run_scenario(scenario)
+    return os.getpid()
+
+
+def run_serial(runs: Iterable[RunSpec], on_row: OnRow) -> None:
+    """Run in this process, one after the other."""
+    for r in runs:
+        on_row(run_one(r))
+
+
+@contextmanager
+def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]:
+    """A Dask client: to ``scheduler`` if given, else to a new local cluster of worker processes.
+
+    The local cluster (and the client) are closed on exit, also on an interrupt.
+    """
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise CpsimError(f"--scheduler {scheduler}: cannot connect ({_one_line(e)})") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    # Worker processes start with SIGINT ignored (the disposition survives their exec), so a
+    # Ctrl-C reaches only this process, which records what is done and closes the cluster;
+    # otherwise every worker prints its own KeyboardInterrupt traceback.
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous)
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def run_dask(runs: Iterable[RunSpec], on_row: OnRow, client: Any) -> None:
+    """Submit every run to the client's cluster and hand rows back as they complete.
+
+    On an interrupt (or an exception from ``on_row``) the runs still pending are cancelled and
+    the exception propagates; rows already handed back are kept by the caller.
+    """
+    from distributed import as_completed
+
+    runs = list(runs)
+    if not runs:
+        return
+    futures = {}
+    for r in runs:
+        # pure=False: the key must not be reused across sweeps; run_id keeps it readable.
+        fut = client.submit(run_one, r, pure=False, key=f"cpsim-run-{r.run_id}-{time.time_ns()}")
+        futures[fut.key] = (fut, r)
+    try:
+        # with_results: the results arrive on Dask's own thread, so this thread only waits
+        # on a condition (an interrupt lands here, not inside one of Dask's sync calls).
+        for fut, result in as_completed([f for f, _ in futures.values()], with_results=True,
+                                        raise_errors=False):
+            _, r = futures[fut.key]
+            if fut.status == "error":  # a lost worker, a pickling failure
+                exc = result[1] if isinstance(result, tuple) and len(result) == 3 else result
+                row = _base_row(r)
+                row.update({"status": "error", "error": _one_line(exc), "wall_s": None,
+                            "worker": None})
+            else:
+                row = result
+            fut.release()
+            on_row(row)
+    finally:
+        pending = [f for f, _ in futures.values() if not f.done()]
+        if pending:
+            client.cancel(pending)
+
+
+def execute(runs: Iterable[RunSpec], on_row: OnRow, *, workers: int = 2,
+            scheduler: str | None = None, client: Any = None) -> None:
+    """Run the runs: serially when ``workers == 0`` and no scheduler/client is given, else on Dask.
+
+    ``client`` reuses an existing Dask client (tests, benchmarks); otherwise one is made from
+    ``scheduler`` or a new local cluster of ``workers`` processes.
+    """
+    if client is not None:
+        run_dask(runs, on_row, client)
+    elif scheduler is None and workers == 0:
+        run_serial(runs, on_row)
+    else:
+        with dask_client(workers, scheduler) as c:
+            run_dask(runs, on_row, c)
