@@ -38,11 +38,12 @@ the properties the experiment depends on:
   §4.2.1): Gaussian noise of 0.3 mrad, then quantisation to 12 bits over each joint's range
   (0.6-1.0 mrad steps).
 
-Every DOF moves (:func:`make_dataset` refuses a trial with a DOF whose |goal - start| is
+Every DOF moves (:func:`make_trial` redraws a trial in which a DOF's |goal - start| is
 below MIN_DISPLACEMENT_RAD = 5 mrad), so the ``cp2001`` policy, which cannot represent a DOF
 that returns to its start (seed footnote 1), can fit every trial. SAA and HR change sign
 across the grid, so a few targets have small displacements (>= 13 mrad with seed 0); their
-weights are large (w scales like 1/g), which the report states.
+weights are large (they encode the path relative to g, and the path there is mostly
+excursion), which the report states.
 
 Randomness: each trial draws from ``numpy.random.default_rng([seed, target_index, rep])``, so a
 trial is the same whether it is made alone (:func:`demo_for_target`) or with the others, and
@@ -99,6 +100,8 @@ PSI_SD_RAD: float = np.deg2rad(3.0)
 MAX_REACH_FRACTION: float = 0.995
 #: A DOF must move at least this much [rad] (cp2001 cannot fit a DOF that stays put).
 MIN_DISPLACEMENT_RAD: float = 0.005
+#: Draws of a trial before giving up on a DOF that does not move (see make_trial).
+MAX_DRAWS: int = 20
 #: Largest accepted difference between the IK hand position and Pinocchio's FK [m].
 FK_CHECK_TOL_M: float = 1e-6
 
@@ -293,8 +296,25 @@ def _swivel_cost(q: np.ndarray) -> float:
 
 def make_trial(geo: ArmGeometry, target_index: int, label_cm: tuple[float, float],
                point: np.ndarray, rep: int, seed: int) -> Trial:
-    """One trial towards ``point`` (world [m]); randomness from rng([seed, target_index, rep])."""
+    """One trial towards ``point`` (world [m]); randomness from rng([seed, target_index, rep]).
+
+    A draw in which a DOF moves less than MIN_DISPLACEMENT_RAD from start to end (cp2001
+    cannot represent it, seed footnote 1) is discarded and drawn again from the same
+    generator (at most MAX_DRAWS times), as an experimenter would repeat such a recording.
+    """
     rng = np.random.default_rng([int(seed), int(target_index), int(rep)])
+    for _ in range(MAX_DRAWS):
+        tr = _draw_trial(geo, rng, target_index, label_cm, point, rep)
+        if np.all(np.abs(tr.y[-1] - tr.y[0]) >= MIN_DISPLACEMENT_RAD):
+            return tr
+    disp = np.abs(tr.y[-1] - tr.y[0])
+    j = int(np.argmin(disp))
+    raise InputError(f"target {tr.label_cm} rep {rep}: {JOINTS[j]} moves only {disp[j]:.4f} rad "
+                     f"in {MAX_DRAWS} draws; cp2001 cannot fit it (seed footnote 1)")
+
+
+def _draw_trial(geo: ArmGeometry, rng: np.random.Generator, target_index: int,
+                label_cm: tuple[float, float], point: np.ndarray, rep: int) -> Trial:
     h, v = float(label_cm[0]) / 100.0, float(label_cm[1]) / 100.0
     _, tip0 = forward(geo, geo.home[None, :])
     p0 = tip0[0]
@@ -408,8 +428,7 @@ def check_fk(robot: Robot, trial: Trial, stride: int = 1) -> float:
 def make_dataset(seed: int = 0, targets: list[int] | None = None, robot: Robot | None = None,
                  fk_stride: int = 10) -> Dataset:
     """The synthetic recording: N_REPS trials per target (all 25 unless ``targets`` lists
-    indices). Checks every ``fk_stride``-th sample against Pinocchio's FK and every DOF's
-    displacement."""
+    indices). Checks every ``fk_stride``-th sample against Pinocchio's FK."""
     robot, geo = _geometry(robot)
     labels, points = robot.reach_targets()
     idx = range(len(labels)) if targets is None else targets
@@ -421,11 +440,6 @@ def make_dataset(seed: int = 0, targets: list[int] | None = None, robot: Robot |
                 err = check_fk(robot, tr, fk_stride)
                 if err > FK_CHECK_TOL_M:
                     raise InputError(f"closed-form IK disagrees with Pinocchio by {err:.2e} m")
-            disp = np.abs(tr.y[-1] - tr.y[0])
-            if np.any(disp < MIN_DISPLACEMENT_RAD):
-                j = int(np.argmin(disp))
-                raise InputError(f"target {tr.label_cm} rep {rep}: {JOINTS[j]} moves only "
-                                 f"{disp[j]:.4f} rad; cp2001 cannot fit it (seed footnote 1)")
             trials.append(tr)
     return Dataset(trials=tuple(trials), labels_cm=labels.copy(), points=points.copy(),
                    seed=int(seed))
