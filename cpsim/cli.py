@@ -84,6 +84,8 @@ def _video_options(args: argparse.Namespace) -> dict[str, Any]:
     from cpsim.render.video import check_video_options
 
     check_video_options(**{k: v for k, v in opts.items() if k != "name"})
+    if getattr(args, "quality", None):
+        opts["settings"] = args.quality
     return opts
 
 
@@ -216,7 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("render", help="render the video of one run, or of runs side by side")
     v.add_argument("logs", nargs="+", help="log.npz files written by cpsim run")
     v.add_argument("--out", required=True, help="video file (.mp4 or .gif)")
-    v.add_argument("--side-by-side", action="store_true", help="put the runs next to each other")
+    v.add_argument("--side-by-side", action="store_true",
+                   help="put the runs next to each other, each panel WIDTH x HEIGHT")
     _add_video_args(v)
     v.set_defaults(func=cmd_render)
 
@@ -241,11 +244,14 @@ _EXTRA_COMMANDS: tuple[tuple[str, str, str], ...] = (
 def _add_video_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", help="front, side, three_quarter, closeup, left_eye, right_eye, "
                    "or free:AZIMUTH,ELEVATION,DISTANCE")
-    p.add_argument("--width", type=int)
-    p.add_argument("--height", type=int)
+    p.add_argument("--width", type=int, help="frame width in pixels (even, 16-3840)")
+    p.add_argument("--height", type=int, help="frame height in pixels (even, 16-2160)")
     p.add_argument("--fps", type=float)
     p.add_argument("--speed", type=float, help="playback speed (0.5 = slow motion)")
     p.add_argument("--gif", action="store_true", help="write a GIF instead of an MP4")
+    p.add_argument("--quality", choices=("fast", "shadows", "mujoco"),
+                   help="fast (default: no shadow, for speed), shadows (the key light's shadow, "
+                   "about half the frame rate), mujoco (MuJoCo's defaults)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -12,12 +12,30 @@ from cpsim.scenario import load_scenario, parse_override
 
 FIXTURES = Path(__file__).parent / "fixtures" / "bad_scenarios"
 
+
+def _addon_tables() -> list[str]:
+    from cpsim.addons import load_addons
+    from cpsim.scenario.schema import EXTRA_TABLES
+
+    load_addons()
+    return list(EXTRA_TABLES)
+
+
+def _addon_metrics() -> list[str]:
+    from cpsim.addons import load_addons
+    from cpsim.scenario.schema import METRIC_DIRECTIONS
+
+    load_addons()
+    names = list(METRIC_DIRECTIONS)
+    return names[names.index("diverged") + 1:]
+
 #: Fixture name -> the message after "<file>: ".
 EXPECTED = {
     "syntax_error": "not valid TOML: Expected ']' at the end of a table declaration "
                     "(at line 1, column 5)",
     "unknown_table": "runn: unknown key; allowed: the tables [run], [policy], [coupling], "
-                     "[control], [model], [metrics], [[perturbation]], [expect]",
+                     "[control], [model], [metrics], " + "".join(
+                         f"[{t}], " for t in _addon_tables()) + "[[perturbation]], [expect]",
     "unknown_key": "run.duraton_s: unknown key; allowed: the keys name, description, "
                    "duration_s, control_hz, seed",
     "wrong_type": "run.duration_s: got 'long'; allowed: a number > 0 and <= 600",
@@ -44,11 +62,13 @@ EXPECTED = {
                            f"(relative to {FIXTURES})",
     "bad_target": "policy.target: got [10.0, 0.0]; allowed: two grid coordinates from -40, "
                   "-20, 0, 20, 40 (cm)",
+    # The runner's metrics, then those that addons (vision) register.
     "unknown_metric": "expect.tracking_error: unknown key; allowed: the metrics "
                       "tracking_rms_rad, tracking_max_rad, goal_error_rad, time_to_goal_s, "
                       "peak_torque_nm, torque_rms_nm, saturation_fraction, phase_delay_s, "
                       "hand_final_error_m, overshoot_rad, post_release_tracking_max_rad, "
-                      "post_release_peak_speed_rad_s, diverged",
+                      "post_release_peak_speed_rad_s, diverged" + "".join(
+                          f", {m}" for m in _addon_metrics()),
     "goal_switch_without_goal": "perturbation[0]: a goal_switch with no goal; allowed: "
                                 "exactly one of goal, target, target_xyz",
     "negative_noise": "perturbation[0].noise_rad: got -0.1; allowed: a number >= 0",
@@ -87,8 +107,11 @@ def test_cli_reports_one_line_and_exits_2(name, capsys, tmp_path):
 def test_missing_scenario_file_lists_shipped_ones(capsys):
     assert main(["run", "no_such_scenario"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("cpsim: error: no_such_scenario: no such file or shipped scenario; "
-                          "shipped: goal_switch, hold")
+    from cpsim.scenario import scenarios_dir
+
+    names = ", ".join(sorted(p.stem for p in scenarios_dir().glob("*.toml")))
+    assert err == ("cpsim: error: no_such_scenario: no such file or shipped scenario; "
+                   f"shipped: {names}\n")
 
 
 def test_override_is_validated_like_the_file():
@@ -104,6 +127,7 @@ def test_shipped_scenarios_validate():
     names = sorted(p.stem for p in scenarios_dir().glob("*.toml"))
     assert names == sorted(["reach", "hold", "hold_open_loop", "push", "obstacle",
                             "goal_switch", "sensor_noise", "sensor_delay", "mass_mismatch",
-                            "weak_actuator", "two_arms"])
+                            "weak_actuator", "two_arms", "reach_ball", "reach_moving_ball",
+                            "ball_occluded"])
     for n in names:
         assert load_scenario(n).name == n

@@ -69,6 +69,9 @@ def _table(fields: dict[str, Field]) -> list[str]:
 
 def render_markdown() -> str:
     """The whole reference page."""
+    from cpsim.addons import load_addons
+
+    load_addons()
     out = [INTRO]
     for name, fields in {**TABLES, **EXTRA_TABLES}.items():
         out += [f"## `[{name}]`", "", *_table(fields), ""]

@@ -248,6 +248,9 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     global _NAMES_CACHE
     import copy
 
+    from cpsim.addons import load_addons
+
+    load_addons()
     raw = copy.deepcopy(raw)
     if overrides:
         apply_overrides(raw, overrides, source)
