@@ -1,0 +1,75 @@
+"""Colour segmentation: an HSV threshold gives the ball's centroid and pixel area.
+
+The largest 8-connected blob of in-range pixels is the ball; smaller blobs (specular
+highlights, stray pixels) are ignored. Hue in degrees [0, 360), saturation and value in [0, 1].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+#: 8-connectivity for blob labelling.
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class ColourThreshold:
+    """An HSV box: hue in [hue_min_deg, hue_max_deg], saturation >= sat_min, value >= val_min."""
+
+    hue_min_deg: float = 5.0
+    hue_max_deg: float = 55.0
+    sat_min: float = 0.5
+    val_min: float = 0.25
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The ball in one image: centroid (u, v) [px] from the top-left, area [px], and whether
+    the blob touches the image border (its centroid is then biased)."""
+
+    u: float
+    v: float
+    area_px: int
+    at_border: bool
+
+
+def hsv(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hue [deg], saturation and value of an (H, W, 3) uint8 image, each (H, W) float."""
+    x = rgb.astype(np.float32) / 255.0
+    r, g, b = x[..., 0], x[..., 1], x[..., 2]
+    mx = x.max(axis=-1)
+    mn = x.min(axis=-1)
+    c = mx - mn
+    safe = np.where(c > 0, c, 1.0)
+    h = np.where(mx == r, ((g - b) / safe) % 6.0,
+                 np.where(mx == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0)) * 60.0
+    h = np.where(c > 0, h, 0.0)
+    s = np.where(mx > 0, c / np.where(mx > 0, mx, 1.0), 0.0)
+    return h, s, mx
+
+
+def mask(rgb: np.ndarray, thr: ColourThreshold) -> np.ndarray:
+    """(H, W) bool: pixels inside the HSV box."""
+    h, s, v = hsv(rgb)
+    return (h >= thr.hue_min_deg) & (h <= thr.hue_max_deg) & (s >= thr.sat_min) & (v >= thr.val_min)
+
+
+def detect(rgb: np.ndarray, thr: ColourThreshold, min_area_px: int = 8) -> Detection | None:
+    """The largest in-range blob of an (H, W, 3) image, or None if it has < min_area_px."""
+    m = mask(rgb, thr)
+    if m.sum() < min_area_px:
+        return None
+    labels, n = ndimage.label(m, structure=_EIGHT)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    best = int(np.argmax(sizes))
+    if sizes[best] < min_area_px:
+        return None
+    rows, cols = np.nonzero(labels == best)
+    h, w = m.shape
+    border = bool(rows.min() == 0 or cols.min() == 0 or rows.max() == h - 1 or cols.max() == w - 1)
+    return Detection(u=float(cols.mean()) + 0.5, v=float(rows.mean()) + 0.5,
+                     area_px=int(sizes[best]), at_border=border)

@@ -1,0 +1,203 @@
+"""Vision-guided reaching: camera model, segmentation, triangulation, tracker (no GL needed),
+and triangulation on images rendered by the eye cameras (EGL)."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import cpsim.vision  # noqa: E402,F401  (registers [vision])
+from cpsim import constants as C  # noqa: E402
+from cpsim.errors import InputError, ScenarioError  # noqa: E402
+from cpsim.robot import load_robot  # noqa: E402
+from cpsim.scenario import scenario_from_dict  # noqa: E402
+from cpsim.vision.addon import BALL_BODY, CAMERAS, EYE_CAM, VisionAddon  # noqa: E402
+from cpsim.vision.cameras import EyeRenderer, PinholeCamera, camera_at  # noqa: E402
+from cpsim.vision.gaze import look_at  # noqa: E402
+from cpsim.vision.segment import ColourThreshold, detect, hsv  # noqa: E402
+from cpsim.vision.tracker import HELD, LOST, SEARCHING, TRACKING, Tracker  # noqa: E402
+from cpsim.vision.triangulate import triangulate  # noqa: E402
+
+
+def _cam(pos=(0.0, 0.0, 0.0), yaw=0.0) -> PinholeCamera:
+    """A camera looking along world +x (camera x = world -y, camera y = world z), turned by yaw."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    base = np.array([[0.0, 0, -1], [-1, 0, 0], [0, 1, 0]])
+    return PinholeCamera(320, 240, 200.0, 160.0, 120.0, np.asarray(pos, float), rz @ base)
+
+
+def test_projection_and_ray_are_inverse():
+    cam = _cam(pos=(0.1, -0.2, 1.5), yaw=0.3)
+    p = np.array([0.8, 0.1, 1.2])
+    u, v, depth = cam.project(p)
+    o, d = cam.ray(u, v)
+    assert depth > 0
+    # p lies on the ray through its own projection.
+    assert np.linalg.norm(np.cross(p - o, d)) < 1e-12
+    # A point straight ahead lands on the principal point; one to the right and below lands
+    # right of and below it (image v grows downwards).
+    u0, v0, _ = _cam().project([1.0, 0.0, 0.0])
+    assert (u0, v0) == (160.0, 120.0)
+    u1, v1, _ = _cam().project([1.0, -0.1, -0.1])
+    assert u1 == pytest.approx(180.0) and v1 == pytest.approx(140.0)
+
+
+def test_triangulate_exact_rays_and_errors():
+    p = np.array([0.65, -0.2, 1.6])
+    o1, o2 = np.array([0.12, -0.0325, 1.9]), np.array([0.12, 0.0325, 1.9])
+    x, gap = triangulate(o1, p - o1, o2, p - o2)
+    assert np.allclose(x, p, atol=1e-12) and gap < 1e-12
+    # Skew rays: the midpoint of the common perpendicular, the gap its length.
+    x, gap = triangulate([-1, 0, 0], [1, 0, 0], [0, -1, 1], [0, 1, 0])
+    assert np.allclose(x, [0, 0, 0.5]) and gap == pytest.approx(1.0)
+    with pytest.raises(InputError, match="parallel"):
+        triangulate(o1, [1, 0, 0], o2, [2, 0, 0])
+    with pytest.raises(InputError, match="behind a camera"):
+        triangulate(o1, o1 - p, o2, o2 - p)
+
+
+def test_segmentation_centroid_and_area_of_a_disc():
+    img = np.zeros((240, 320, 3), dtype=np.uint8)
+    img[:] = (40, 60, 90)  # blue-grey background (hue about 215 deg)
+    yy, xx = np.mgrid[0:240, 0:320]
+    disc = (xx + 0.5 - 100.0) ** 2 + (yy + 0.5 - 80.0) ** 2 <= 12.0 ** 2
+    img[disc] = (255, 115, 13)
+    img[5, 5] = (255, 115, 13)  # a stray orange pixel is not the ball
+    h, s, v = hsv(img[disc][:1][None])
+    assert 20 < h[0, 0] < 30 and s[0, 0] > 0.9 and v[0, 0] == 1.0
+    det = detect(img, ColourThreshold())
+    assert det is not None and not det.at_border
+    assert det.u == pytest.approx(100.0, abs=0.05) and det.v == pytest.approx(80.0, abs=0.05)
+    assert det.area_px == disc.sum()
+    assert detect(np.zeros_like(img), ColourThreshold()) is None
+
+
+def test_tracker_filters_confirms_jumps_and_reports_losses():
+    tr = Tracker(alpha=0.5, beta=0.0, gate_m=0.05, confirm_frames=3, lost_after_s=0.1)
+    assert tr.update(0.0, None, ("right",)) == SEARCHING and tr.estimate is None
+    p = np.array([0.6, -0.2, 1.5])
+    assert tr.update(0.1, p) == TRACKING and tr.first_seen_s == 0.1
+    tr.update(0.2, p + [0.01, 0, 0])
+    assert np.allclose(tr.estimate, p + [0.005, 0, 0])
+    # A jump: two outliers leave the estimate alone, the third agreeing one moves it.
+    q = p + [0, 0.3, 0]
+    tr.update(0.3, q)
+    tr.update(0.4, q)
+    assert np.allclose(tr.estimate, p + [0.005, 0, 0])
+    tr.update(0.5, q)
+    assert np.allclose(tr.estimate, q)
+    # No measurement: hold; after lost_after_s: lost, and the loss ends at the next good frame.
+    tr.update(0.55, None, ("left",))
+    assert tr.status != LOST and np.allclose(tr.estimate, q)
+    assert tr.update(0.65, None, ("left", "right")) == LOST
+    assert np.allclose(tr.estimate, q)
+    tr.update(0.7, q)
+    assert tr.status == TRACKING
+    rep = tr.report()
+    assert rep[0]["action"].startswith("waited") and rep[0]["stop_s"] == 0.1
+    assert rep[1] == {"start_s": 0.5, "stop_s": 0.7, "declared_s": 0.65,
+                      "cameras": ["left", "right"], "action": "held the last estimate"}
+    # An explained absence (own hand in front) holds without a loss.
+    assert tr.hold(0.9) == HELD and tr.update(0.95, None) != LOST
+
+
+def test_vision_table_is_validated():
+    with pytest.raises(ScenarioError, match=r"vision\.ball_radius_m: got 0\.0; allowed: a number"):
+        scenario_from_dict({"vision": {"ball_radius_m": 0.0}})
+    with pytest.raises(ScenarioError, match=r"vision\.occlude_cameras: got \['top'\]"):
+        scenario_from_dict({"vision": {"occlude_cameras": ["top"]}})
+    with pytest.raises(ScenarioError, match=r"vision\.nope: unknown key"):
+        scenario_from_dict({"vision": {"nope": 1}})
+    sc = scenario_from_dict({"vision": {"move_to_m": [0.6, -0.2, 1.6]}})
+    with pytest.raises(ScenarioError, match=r"vision\.move_at_s: missing"):
+        VisionAddon(sc.extra["vision"], sc)
+    sc = scenario_from_dict({"vision": {"move_at_s": 1.0}})
+    with pytest.raises(ScenarioError, match="exactly one of move_to_m, move_by_m"):
+        VisionAddon(sc.extra["vision"], sc)
+    sc = scenario_from_dict({"vision": {"occlude_s": [1.0, 0.5]}})
+    with pytest.raises(ScenarioError, match=r"vision\.occlude_s: got \[1\.0, 0\.5\]"):
+        VisionAddon(sc.extra["vision"], sc)
+
+
+@pytest.fixture(scope="module")
+def eye_scene():
+    sc = scenario_from_dict({"vision": {}})
+    addon = VisionAddon(sc.extra["vision"], sc)
+    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    addon.build(spec)
+    robot = load_robot(spec)
+    renderer = EyeRenderer(robot.mj_model, 320, 240)
+    yield robot, renderer
+    renderer.close()
+
+
+def _points_at_65cm(robot) -> np.ndarray:
+    """Points 0.65 m from the midpoint of the eyes (home pose), in the directions of the inner
+    reaching-grid points and of seeded random points of the workspace."""
+    m, d = robot.mj_model, mujoco.MjData(robot.mj_model)
+    d.qpos[robot.qpos_adr] = robot.home_q
+    mujoco.mj_forward(m, d)
+    eyes = np.mean([d.cam_xpos[m.camera(EYE_CAM[e]).id] for e in CAMERAS], axis=0)
+    _, grid = robot.reach_targets()
+    rng = np.random.default_rng(0)
+    rand = grid.mean(axis=0) + rng.uniform([-0.05, -0.3, -0.3], [0.05, 0.3, 0.3], (6, 3))
+    targets = np.vstack([grid[[6, 7, 8, 11, 12, 13, 16, 17, 18]], rand])
+    dirs = targets - eyes
+    return eyes + 0.65 * dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+
+
+def test_triangulation_on_rendered_images_within_1cm_at_65cm(eye_scene):
+    robot, renderer = eye_scene
+    m, d = robot.mj_model, robot.mj_data
+    cams = {e: m.camera(EYE_CAM[e]).id for e in CAMERAS}
+    mocap = int(m.body(BALL_BODY).mocapid[0])
+    errors, dists = [], []
+    for p in _points_at_65cm(robot):
+        for _ in range(3):  # 0.65 m from the eyes as they are when they fixate the point
+            q = look_at(robot, robot.home_q, p, cams)
+            d.qpos[robot.qpos_adr] = q
+            mujoco.mj_forward(m, d)
+            eyes = np.mean([d.cam_xpos[cams[e]] for e in CAMERAS], axis=0)
+            p = eyes + 0.65 * (p - eyes) / np.linalg.norm(p - eyes)
+        d.mocap_pos[mocap] = p
+        mujoco.mj_forward(m, d)
+        rays = []
+        for e in CAMERAS:
+            img = renderer.render(d, cams[e])
+            assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+            det = detect(img, ColourThreshold())
+            assert det is not None and not det.at_border
+            cam = camera_at(m, d, cams[e], 320, 240)
+            u, v, _ = cam.project(p)
+            # The camera model agrees with MuJoCo's rendering to a fraction of a pixel.
+            assert abs(det.u - u) < 1.0 and abs(det.v - v) < 1.0
+            rays.append(cam.ray(det.u, det.v))
+        x, gap = triangulate(*rays[0], *rays[1])
+        errors.append(np.linalg.norm(x - p))
+        dists.append(np.linalg.norm(p - eyes))
+    dists = np.array(dists)
+    assert np.allclose(dists, 0.65, atol=0.005)
+    print("triangulation errors [mm]:", np.round(np.array(errors) * 1e3, 2))
+    assert max(errors) < 0.01, np.round(np.array(errors) * 1e3, 2)
+    assert np.sqrt(np.mean(np.square(errors))) < 0.005
+
+
+def test_eye_patch_hides_the_ball_from_one_camera_only(eye_scene):
+    robot, renderer = eye_scene
+    m, d = robot.mj_model, robot.mj_data
+    cams = {e: m.camera(EYE_CAM[e]).id for e in CAMERAS}
+    p = robot.reach_targets()[1][12]
+    d.qpos[robot.qpos_adr] = look_at(robot, robot.home_q, p, cams)
+    d.mocap_pos[int(m.body(BALL_BODY).mocapid[0])] = p
+    mujoco.mj_forward(m, d)
+    from cpsim.vision.addon import PATCH_GROUP
+
+    assert detect(renderer.render(d, cams["right"], (PATCH_GROUP["right"],)),
+                  ColourThreshold()) is None
+    assert detect(renderer.render(d, cams["left"]), ColourThreshold()) is not None

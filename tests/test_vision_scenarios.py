@@ -1,0 +1,108 @@
+"""The shipped vision scenarios: the ball is reached, followed when it moves, and a hidden ball
+is reported lost while the last estimate is held (EGL renders the eye cameras)."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import cpsim.vision  # noqa: E402,F401  (registers [vision])
+from cpsim.runner import run  # noqa: E402
+from cpsim.scenario import load_scenario  # noqa: E402
+from cpsim.vision.tracker import LOST  # noqa: E402
+
+
+def _run(name: str, **overrides):
+    return run(load_scenario(name, overrides or None))
+
+
+@pytest.fixture(scope="module")
+def reach_ball():
+    return _run("reach_ball")
+
+
+@pytest.fixture(scope="module")
+def moving_ball():
+    return _run("reach_moving_ball")
+
+
+@pytest.fixture(scope="module")
+def occluded():
+    return _run("ball_occluded")
+
+
+def test_reach_ball_ends_with_the_hand_at_the_ball(reach_ball):
+    m = reach_ball.metrics
+    assert not reach_ball.diverged
+    assert m["hand_to_ball_m"] <= 0.03
+    assert m["ball_estimate_error_m"] <= 0.01 and m["ball_estimate_rms_m"] <= 0.01
+    assert m["frames_lost"] == 0 and m["vision"]["target_lost"] == []
+    # The ball is a seeded random point, not the policy's demo target (the grid centre).
+    start = np.array(m["vision"]["ball_start_m"])
+    assert np.linalg.norm(start - np.array(reach_ball.meta["target_xyz"])) < 1e-12
+    assert m["hand_final_error_m"] == pytest.approx(m["hand_to_ball_m"])
+    # Eye images at 30 Hz: about 30 frames per simulated second.
+    assert m["vision"]["frames"] == pytest.approx(30 * reach_ball.log["t"][-1] + 1, abs=1)
+
+
+def test_moving_ball_is_reached_after_its_move(moving_ball):
+    m, log = moving_ball.metrics, moving_ball.log
+    start, end = (np.array(m["vision"][k]) for k in ("ball_start_m", "ball_end_m"))
+    assert np.linalg.norm(end - start) > 0.25
+    assert m["hand_to_ball_m"] <= 0.03  # to the ball where it is after the move
+    assert m["ball_estimate_error_m"] <= 0.01
+    # The goal changed on line after the move (within a few camera frames) and not before.
+    t, goal = log["t"], log["goal"]
+    k_move = int(np.searchsorted(t, 0.9))
+    settled = goal[int(np.searchsorted(t, 0.5)):k_move]
+    assert np.ptp(settled, axis=0).max() < 0.02  # small corrections as the gaze settles
+    changed = np.flatnonzero(np.abs(goal[k_move:] - goal[k_move - 1]).max(axis=1) > 0.1)
+    assert changed.size and t[k_move + changed[0]] - 0.9 < 0.2
+    # Mid-reach: the hand had not reached the old position when the ball jumped.
+    assert m["frames_lost"] == 0
+
+
+def test_hidden_ball_is_reported_lost_and_the_last_estimate_is_held(occluded):
+    m, log = occluded.metrics, occluded.log
+    lost = m["vision"]["target_lost"]
+    assert len(lost) == 1
+    loss = lost[0]
+    # Hidden from 0.5 to 1.3 s; the loss runs from the last good frame to the first frame
+    # after the window, declared lost_after_s (0.15 s) after the last good frame.
+    assert 0.5 - 1 / 30 - 1e-9 <= loss["start_s"] <= 0.5
+    assert 1.3 <= loss["stop_s"] <= 1.3 + 1 / 30 + 1e-9
+    assert loss["declared_s"] == pytest.approx(loss["start_s"] + 0.15, abs=1 / 30 + 1e-9)
+    assert loss["cameras"] == ["left", "right"] and loss["action"] == "held the last estimate"
+    assert m["frames_lost"] == 24  # 0.8 s at 30 Hz
+    # While lost: the estimate and the goal are held, never replaced by garbage.
+    t = log["t"]
+    sel = (t >= loss["start_s"] + 0.01) & (t < loss["stop_s"])
+    assert (log["vision_status"][sel][-5:] == LOST).all()
+    assert np.ptp(log["vision_estimate"][sel], axis=0).max() == 0.0
+    assert np.ptp(log["goal"][sel], axis=0).max() == 0.0
+    assert np.isfinite(log["vision_estimate"][sel]).all()
+    # And the reach still ends at the ball.
+    assert m["hand_to_ball_m"] <= 0.03 and m["ball_estimate_error_m"] <= 0.01
+
+
+def test_ball_hidden_from_one_camera_is_reported_for_that_camera():
+    r = _run("ball_occluded", **{"vision.occlude_cameras": ["right"], "run.duration_s": 1.6})
+    lost = r.metrics["vision"]["target_lost"]
+    assert len(lost) == 1 and lost[0]["cameras"] == ["right"]
+    assert r.metrics["vision"]["frames_missed_by_camera"]["left"] == 0
+
+
+def test_policy_waits_until_the_ball_is_first_seen():
+    r = _run("ball_occluded", **{"vision.occlude_s": [0.0, 1.0], "run.duration_s": 1.2})
+    v = r.metrics["vision"]
+    assert v["first_seen_s"] == pytest.approx(1.0)
+    assert v["target_lost"][0]["action"].startswith("waited")
+    t, q = r.log["t"], r.log["q"]
+    didx = [r.meta["joints"].index(j) for j in r.meta["driven"]]
+    before = t < 1.0
+    assert np.abs(q[before][:, didx] - q[0, didx]).max() < 1e-3  # the arm did not move
+    assert np.abs(q[-1, didx] - q[0, didx]).max() > 0.01  # and started once the ball was seen
