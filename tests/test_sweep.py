@@ -176,6 +176,20 @@ def test_interrupted_then_resumed_sweep_records_each_run_once(runs, client, tmp_
     assert len(read_results(out / RESULTS_CSV)) == 8
 
 
+def test_cli_submits_to_a_scheduler_address(runs, client, tmp_path, capsys):
+    sweep_file = tmp_path / "small.toml"
+    sweep_file.write_text(SWEEP_TOML)
+    out = tmp_path / "out"
+    address = client.scheduler.address
+    assert main(["sweep", str(sweep_file), "--out", str(out), "--scheduler", address]) == 0
+    assert f"on scheduler {address}" in capsys.readouterr().err
+    rows = {r["run_id"]: r for r in read_results(out / RESULTS_CSV)}
+    serial = _collect(expand(load_sweep(sweep_file))[:2], workers=0)
+    assert len(rows) == 8
+    for rid, row in serial.items():
+        assert _metrics(rows[rid]) == _metrics(row)
+
+
 #: Malformed sweep file -> the message after "<file>: ".
 BAD = {
     "[sweep]\nscenario = \"push\"\n[[vary]]\nkey = \"run.duration_s\"\ngrid = { start = 1, "

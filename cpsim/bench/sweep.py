@@ -12,6 +12,7 @@ task's round trip (submit, run, result) is reported beside it.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -51,7 +52,9 @@ def run(quick: bool) -> list[dict]:
     runs = expand(_spec(duration))
     n = len(runs)
 
-    repeats = 1 if quick else 2
+    repeats = 1 if quick else 3
+    serial_rows: dict[str, dict] = {}
+    dask_rows: dict[str, dict] = {}
 
     def serial() -> float:
         t0 = time.perf_counter()
@@ -59,12 +62,12 @@ def run(quick: bool) -> list[dict]:
             serial_rows[r.run_id] = run_one(r)
         return time.perf_counter() - t0
 
-    # Serial, warm; timed again after the Dask side (the machine's load drifts), best kept.
-    run_one(runs[0])
-    serial_rows: dict[str, dict] = {}
-    t_serials = [serial()]
+    def on_dask(client: Any) -> tuple[float, float]:
+        t0 = time.perf_counter()
+        run_dask(runs, lambda row: dask_rows.__setitem__(row["run_id"], row), client)
+        return time.perf_counter() - t0, sum(r["wall_s"] for r in dask_rows.values())
 
-    # Dask: start the cluster, warm every worker, then the same 16 runs.
+    run_one(runs[0])  # warm this process
     t0 = time.perf_counter()
     with dask_client(workers=WORKERS) as client:
         client.wait_for_workers(WORKERS)
@@ -72,21 +75,23 @@ def run(quick: bool) -> list[dict]:
         t0 = time.perf_counter()
         client.run(warm_up, runs[0].scenario)
         t_warm = time.perf_counter() - t0
-        dask_rows: dict[str, dict] = {}
-        t_dasks, computes = [], []
+        # Serial and Dask alternate, so that drifting load from other processes on a shared
+        # machine hits both alike; the best of each is kept.
+        t_serials: list[float] = []
+        t_dasks: list[float] = []
+        computes: list[float] = []
         for _ in range(repeats):
-            t0 = time.perf_counter()
-            run_dask(runs, lambda row: dask_rows.__setitem__(row["run_id"], row), client)
-            t_dasks.append(time.perf_counter() - t0)
-            computes.append(sum(r["wall_s"] for r in dask_rows.values()))
+            t_serials.append(serial())
+            td, tc = on_dask(client)
+            t_dasks.append(td)
+            computes.append(tc)
         # Round trip of a task that does nothing, one at a time.
         trips = []
         for i in range(5 if quick else 30):
             t1 = time.perf_counter()
             client.submit(_noop, i, pure=False).result()
             trips.append(time.perf_counter() - t1)
-    for _ in range(repeats - 1):
-        t_serials.append(serial())
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     t_serial = min(t_serials)
     best = int(np.argmin(t_dasks))
     t_dask, compute = t_dasks[best], computes[best]
@@ -109,6 +114,10 @@ def run(quick: bool) -> list[dict]:
         {"section": SECTION, "name": "Dask overhead per run", "value": overhead_ms,
          "unit": "ms", "note": f"({WORKERS} x wall - sum of run times) / runs; run times sum "
                  f"to {compute:.2f} s"},
+        {"section": SECTION, "name": "worker run time / serial run time",
+         "value": compute / t_serial, "unit": "x",
+         "note": "1.0 on idle cores; above 1 the workers shared the CPUs with other load "
+                 f"(1-min load average {load:.1f})"},
         {"section": SECTION, "name": "no-op task round trip", "value":
          float(np.median(trips)) * 1e3, "unit": "ms", "note": "submit + result, one at a time"},
         {"section": SECTION, "name": "cluster start", "value": t_start, "unit": "s",

@@ -83,6 +83,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           + (f", {skipped} already recorded, {len(todo)} to run" if skipped else "")
           + f" on {where}; results in {out / RESULTS_CSV}", file=sys.stderr)
 
+    labels = {r.run_id: r.label() for r in todo}
     t0 = time.perf_counter()
     done = 0
     errors_path = out / "errors.txt"
@@ -96,7 +97,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 f.write(f"run {row['run_id']} (index {row['index']}):\n{row['traceback']}\n")
         el = time.perf_counter() - t0
         eta = el / done * (len(todo) - done)
-        label = next(r for r in todo if r.run_id == row["run_id"]).label()
+        label = labels[row["run_id"]]
         print(f"[{done:{len(str(len(todo)))}d}/{len(todo)}] {row['status']:<8} {label}  "
               f"{summary.metric}={_fmt_metric(row.get(summary.metric))}"
               + (f"  ({row['error']})" if row.get("error") else "")
