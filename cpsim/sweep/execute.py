@@ -112,7 +112,7 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR)
     finally:
-        if in_main:
+        if in_main and previous is not None:
             signal.signal(signal.SIGINT, previous)
     try:
         client = Client(cluster)
