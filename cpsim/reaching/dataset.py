@@ -9,16 +9,18 @@ the properties the experiment depends on:
 - **Hand path**: the fingertip follows a nearly straight line from its home position to the
   target with the minimum-jerk time course (Flash & Hogan 1985, J. Neurosci. 5:1688), hence a
   bell-shaped speed profile. A bump perpendicular to the line, 4 u (1 - u) in the path
-  parameter u, bows the path away from the shoulder by 15 % (sd 3 %) of its length: real
+  parameter u, bows the path away from the shoulder by 15 % (sd 1.5 %, direction sd 8 deg)
+  of its length: real
   reaches are nearly straight but slightly curved (Atkeson & Hollerbach 1985, J. Neurosci.
   5:2318), and from the hanging home posture an exactly straight path to the high targets
   passes within 0.45 m of the shoulder and would need the shoulder to extend by up to
   0.9 rad before flexing (with the bow: up to about 0.4 rad).
 - **Duration**: movement time grows with distance (Fitts-like), 0.5 s + 1.1 s/m, i.e. about
-  1.3-2.1 s over the grid; plus rest before onset and after the end, 1.8-3 s in total.
+  1.2-2.3 s over the grid with the spread; plus rest before onset and after the end,
+  1.7-3 s in total.
 - **Variability, seeded**: per trial, movement time (log-normal, 6 %), onset (uniform
-  0.15-0.35 s), path curvature (magnitude and direction), end posture (end point scattered
-  by 8 mm in the plane, elbow swivel by 3 deg).
+  0.15-0.35 s), path curvature (magnitude and direction: about 1.5 cm mid-path on a 1 m
+  reach), end posture (end point scattered by 8 mm in the plane, elbow swivel by 3 deg).
 - **Redundancy**: the four joints (SFE, SAA, HR, EB) put the fingertip at a 3-D point with
   one degree of freedom left, the elbow's swivel about the shoulder-fingertip axis. Humans
   pick it consistently (Kang, He & Helms Tillery 2005, Exp. Brain Res. 167:352). At the end
@@ -29,7 +31,8 @@ the properties the experiment depends on:
   over the grid; raising the elbow for high and ipsilateral targets is our reading of those
   results, the coefficients are ours). Along the path the swivel angle moves from the home
   posture's to the final one with the same minimum-jerk time course, plus an excursion
-  A 4u(1-u) with A picked from -90..90 deg to minimise the summed squared joint steps.
+  A 4u(1-u), A in -90..90 deg chosen to minimise the summed squared joint steps (a 10 deg
+  grid, then a bounded scalar search, so that A is continuous in the trial's parameters).
 - **Inverse kinematics** is closed-form for this 4-DOF chain (elbow angle from the
   shoulder-fingertip distance, elbow point on its circle from the swivel angle, then SFE, SAA
   from the upper arm direction and HR from the forearm direction); it is checked against
@@ -59,6 +62,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import minimize_scalar
 
 from cpsim import constants as C
 from cpsim.errors import InputError
@@ -83,15 +87,15 @@ ONSET_S: tuple[float, float] = (0.15, 0.35)
 #: Rest after the end of the movement: uniform in this range [s].
 REST_END_S: tuple[float, float] = (0.3, 0.5)
 #: Path curvature: peak deviation / path length, mean and std. dev.
-CURVATURE_MEAN, CURVATURE_SD = 0.15, 0.03
+CURVATURE_MEAN, CURVATURE_SD = 0.15, 0.015
 #: Spread of the curvature's direction about "away from the shoulder" [rad].
-CURVATURE_DIR_SD: float = np.deg2rad(25.0)
+CURVATURE_DIR_SD: float = np.deg2rad(8.0)
 #: End-point scatter in the target plane (std. dev. per axis) [m].
 END_SCATTER_M: float = 0.008
 #: Elbow elevation above its lowest position at the target: PSI0 + PSI_V v/0.4 + PSI_H h/0.4.
 PSI0_RAD, PSI_V_RAD, PSI_H_RAD = np.deg2rad(20.0), np.deg2rad(8.0), np.deg2rad(-5.0)
 #: Candidate excursions of the swivel angle along the path [rad] (see make_trial).
-SWIVEL_EXCURSIONS_RAD: np.ndarray = np.deg2rad(np.arange(-90.0, 90.1, 5.0))
+SWIVEL_EXCURSIONS_RAD: np.ndarray = np.deg2rad(np.arange(-90.0, 90.1, 10.0))
 #: Criterion for the swivel excursion: "excursion" (summed joint path lengths) or "speed".
 SWIVEL_COST: str = "speed"
 #: Trial-to-trial spread of the final swivel angle [rad].
@@ -353,20 +357,32 @@ def _draw_trial(geo: ArmGeometry, rng: np.random.Generator, target_index: int,
     # extra excursion A 4u(1-u) is chosen to minimise the squared joint speeds (a smoothness /
     # effort criterion in the spirit of Kang et al. 2005's minimum work), within the limits.
     bump = 4 * u * (1 - u)
-    best = None
-    for amp in SWIVEL_EXCURSIONS_RAD:
-        q = inverse(geo, tip, sw0 + dsw * u + amp * bump)
-        if np.any(q < geo.lower) or np.any(q > geo.upper):
-            continue
-        cost = _swivel_cost(q)
-        if best is None or cost < best[0]:
-            best = (cost, q)
-    if best is None:
-        raise InputError(f"target {label_cm} rep {rep}: no posture within the joint limits")
-    y_true = best[1]
+
+    def path(amp: float) -> np.ndarray:
+        return inverse(geo, tip, sw0 + dsw * u + amp * bump)
+
+    def cost(amp: float) -> float:
+        q = path(amp)
+        over = np.maximum(q - geo.upper, 0.0) + np.maximum(geo.lower - q, 0.0)
+        return _swivel_cost(q) + 1e3 * float(np.sum(over))
+
+    # Coarse grid for the basin, then a bounded scalar search inside it: the choice must be
+    # continuous in the trial's parameters (a grid alone makes repetitions jump between
+    # neighbouring candidates).
+    grid = SWIVEL_EXCURSIONS_RAD
+    costs = [cost(float(a)) for a in grid]
+    k = int(np.argmin(costs))
+    step = float(grid[1] - grid[0]) if len(grid) > 1 else 0.0
+    amp = float(grid[k])
+    if step > 0.0:
+        sol = minimize_scalar(cost, bounds=(amp - step, amp + step), method="bounded",
+                              options={"xatol": 1e-4})
+        if sol.fun <= costs[k]:
+            amp = float(sol.x)
+    y_true = path(amp)
     # The first samples are the home posture exactly (up to the IK's rounding).
     y_true[u == 0.0] = geo.home
-    if np.any(y_true < geo.lower) or np.any(y_true > geo.upper):
+    if np.any(y_true < geo.lower - 1e-9) or np.any(y_true > geo.upper + 1e-9):
         raise InputError(f"target {label_cm} rep {rep}: the human-like posture leaves the "
                          "joint limits")
     noisy = y_true + rng.normal(0.0, NOISE_RAD, y_true.shape)
