@@ -97,7 +97,7 @@ def test_ball_hidden_from_one_camera_is_reported_for_that_camera():
 
 
 def test_policy_waits_until_the_ball_is_first_seen():
-    r = _run("ball_occluded", **{"vision.occlude_s": [0.0, 1.0], "run.duration_s": 1.2})
+    r = _run("ball_occluded", **{"vision.occlude_s": [0.0, 1.0], "run.duration_s": 1.6})
     v = r.metrics["vision"]
     assert v["first_seen_s"] == pytest.approx(1.0)
     assert v["target_lost"][0]["action"].startswith("waited")
@@ -106,3 +106,18 @@ def test_policy_waits_until_the_ball_is_first_seen():
     before = t < 1.0
     assert np.abs(q[before][:, didx] - q[0, didx]).max() < 1e-3  # the arm did not move
     assert np.abs(q[-1, didx] - q[0, didx]).max() > 0.01  # and started once the ball was seen
+
+
+def test_sliding_ball_is_followed_while_it_moves():
+    r = _run("reach_moving_ball", **{"vision.move_duration_s": 0.6, "run.duration_s": 3.5})
+    m, log = r.metrics, r.log
+    assert m["hand_to_ball_m"] <= 0.03 and m["frames_lost"] == 0
+    # The goal follows in several steps while the ball slides (0.9 to 1.5 s) ...
+    t, goal = log["t"], log["goal"]
+    during = goal[(t > 0.9) & (t < 1.6)]
+    steps = np.count_nonzero(np.abs(np.diff(during, axis=0)).max(axis=1) > 0)
+    assert steps >= 5
+    # ... and the filtered estimate keeps up with it (alpha-beta: no lag at constant speed).
+    sel = log["vision_frame"] & (t > 1.1) & (t < 1.5)
+    lag = np.linalg.norm(log["vision_estimate"][sel] - log["vision_ball"][sel], axis=1)
+    assert lag.max() < 0.03
