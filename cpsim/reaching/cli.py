@@ -34,11 +34,15 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
 
 def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
-              dataset_path: str | Path | None = None, progress: Any = None) -> dict[str, Any]:
+              dataset_path: str | Path | None = None, progress: Any = None,
+              extra_seeds: int = 4) -> dict[str, Any]:
     """The whole reproduction into ``out``: dataset, figures, report.md, report.json.
 
-    Returns the report dict. ``progress``: callable(str) for messages (default: silent).
+    ``extra_seeds``: also compute the headline numbers (no replay) for that many further
+    dataset seeds (seed + 1, ...), to show how much depends on the draw. Returns the report
+    dict. ``progress``: callable(str) for messages (default: silent).
     """
+    from cpsim.reaching.experiment import seed_robustness
     from cpsim.reaching.dataset import load_dataset, make_dataset, save_dataset
     from cpsim.reaching.experiment import Config, run_experiment
     from cpsim.reaching.figures import all_figures
@@ -63,6 +67,10 @@ def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
         if tr.rep == 0:
             h, v = tr.label_cm
             res.policies[k].save(out / "policies" / f"policy_{h:g}_{v:g}_rep0.json")
+    if extra_seeds > 0:
+        t1 = time.perf_counter()
+        res.seeds = seed_robustness(range(seed + 1, seed + 1 + extra_seeds), res.cfg, show)
+        tm["seed_robustness_s"] = time.perf_counter() - t1
     show("drawing the figures")
     t1 = time.perf_counter()
     figs = all_figures(res, out)
@@ -82,8 +90,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a directory")
+    if args.extra_seeds < 0:
+        raise InputError(f"--extra-seeds must be >= 0, got {args.extra_seeds}")
     rep = reproduce(out, seed=args.seed, physical=not args.no_physical,
-                    dataset_path=args.dataset, progress=_progress(time.perf_counter()))
+                    dataset_path=args.dataset, progress=_progress(time.perf_counter()),
+                    extra_seeds=args.extra_seeds)
     nb = rep["neighbours"]
     print(f"fit nrmse mean {rep['fit']['nrmse_mean']:.4f} max {rep['fit']['nrmse_max']:.4f}; "
           f"vertical/horizontal: prediction error {nb['prediction_error_vertical_over_horizontal']:.3f}, "
@@ -107,6 +118,8 @@ def add_parser(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
         p.add_argument("--dataset", help="use this dataset NPZ instead of generating one")
         p.add_argument("--no-physical", action="store_true",
                        help="skip the replay on the simulated humanoid")
+        p.add_argument("--extra-seeds", type=int, default=4,
+                       help="headline numbers for this many further dataset seeds (default 4)")
         p.set_defaults(func=cmd_reproduce)
     else:
         raise ValueError(f"cpsim.reaching.cli has no subcommand {name!r}")

@@ -302,6 +302,32 @@ def physical_replay(ds: Dataset, policies: Sequence[Policy], cfg: Config = Confi
     }
 
 
+def seed_robustness(seeds: Sequence[int], cfg: Config = Config(),
+                    progress: Progress = _quiet) -> list[dict[str, Any]]:
+    """The headline numbers (no physical replay) for other dataset seeds: how much of a
+    finding is the particular draw of 3 repetitions."""
+    from cpsim.reaching.dataset import make_dataset
+
+    rows = []
+    for sd in seeds:
+        progress(f"seed robustness: dataset seed {sd}")
+        ds = make_dataset(int(sd), fk_stride=0)
+        pols = fit_all(ds, cfg)
+        err = fit_errors(ds, pols)
+        pred, _ = prediction_grid(ds, pols, cfg)
+        corr = correlation_grid(ds, pols)
+        nb = neighbour_ratios(ds, pred, corr, cfg)
+        cls = classification(ds, pols)
+        rows.append({
+            "seed": int(sd), "fit_nrmse_mean": float(err.mean()), "fit_nrmse_max": float(err.max()),
+            "prediction_error_vertical_over_horizontal": nb["prediction_error_vertical_over_horizontal"],
+            "correlation_vertical_over_horizontal": nb["correlation_vertical_over_horizontal"],
+            "classification_target": cls["accuracy"]["target"],
+            "classification_column": cls["accuracy"]["column"],
+        })
+    return rows
+
+
 @dataclass
 class Results:
     """Everything :func:`run_experiment` computes (arrays in target / trial order)."""
@@ -317,6 +343,7 @@ class Results:
     classification: dict[str, Any]
     physical: dict[str, Any] | None
     timings: dict[str, float] = field(default_factory=dict)
+    seeds: list[dict[str, Any]] = field(default_factory=list)
 
 
 def run_experiment(ds: Dataset, cfg: Config = Config(), progress: Progress = _quiet,

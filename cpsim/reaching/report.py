@@ -44,6 +44,26 @@ def _ratio(res: Results, G: np.ndarray) -> float | None:
     return neighbour_ratios(res.ds, res.prediction, G, res.cfg)["correlation_vertical_over_horizontal"]
 
 
+def _seed_summary(res: Results, pr: float | None, cr: float | None,
+                  late_cls: dict[str, Any]) -> dict[str, Any]:
+    """This run's headline numbers with those of the extra seeds, and how many agree."""
+    rows = [{"seed": res.ds.seed, "fit_nrmse_mean": float(res.fit_nrmse.mean()),
+             "fit_nrmse_max": float(res.fit_nrmse.max()),
+             "prediction_error_vertical_over_horizontal": pr,
+             "correlation_vertical_over_horizontal": cr,
+             "classification_target": late_cls["accuracy"]["target"],
+             "classification_column": late_cls["accuracy"]["column"]}, *res.seeds]
+    p = [r["prediction_error_vertical_over_horizontal"] for r in rows
+         if r["prediction_error_vertical_over_horizontal"] is not None]
+    c = [r["correlation_vertical_over_horizontal"] for r in rows
+         if r["correlation_vertical_over_horizontal"] is not None]
+    return {"per_seed": rows, "n_seeds": len(rows),
+            "seeds_agreeing_prediction_error": int(sum(x < 1 for x in p)),
+            "seeds_agreeing_correlation": int(sum(x > 1 for x in c)),
+            "prediction_error_ratio_median": float(np.median(p)) if p else None,
+            "correlation_ratio_median": float(np.median(c)) if c else None}
+
+
 def _nan_to_none(x: Any) -> Any:
     if isinstance(x, float) and not np.isfinite(x):
         return None
@@ -71,16 +91,31 @@ def build_report(res: Results, timings: dict[str, float] | None = None) -> dict[
                    "vertical ones in this synthetic data")
     if cr is not None and cr <= 1.0:
         why.append(
-            "correlation: the weight vectors are dominated by a few large, poorly determined "
-            "weights (mean share of |w|^2 in the 5 bases active at the end of the movement: "
-            f"{late:.2f}); there v -> 0 while the recorded velocity is not exactly 0, the "
-            "singularity of the local models w_i v (seed footnote 1). SAA and HR change sign "
-            "across the grid and move non-monotonically (the reach starts with the arm "
-            "hanging), so their ratio y/g, which the weights encode, varies strongly between "
-            "repetitions and neighbours; the paper's whole-vector normalisation lets those "
-            "weights decide. Even repetitions of one target correlate only "
-            f"{np.mean(same):.2f} on average. With each DOF's weights normalised separately "
-            f"(a diagnostic, not the paper's formula) the ratio is {_ratio(res, per_dof_G):.2f}.")
+            "correlation: the paper's whole-vector normalisation lets a few large weights "
+            "decide; they sit on the bases active at the end of the movement (mean share of "
+            f"|w|^2 in those 5 bases: {late:.2f}), where v -> 0 and the local models w_i v are "
+            "near-singular (seed footnote 1), so small differences in how a DOF settles on "
+            "its goal change them a lot. SAA and HR change sign across the grid and move "
+            "non-monotonically (the reach starts with the arm hanging), so their path relative "
+            "to g, which the weights encode, differs between repetitions and neighbours. "
+            f"Repetitions of one target correlate only {np.mean(same):.2f} on average. With "
+            "each DOF's weights normalised separately (a diagnostic, not the paper's formula) "
+            f"the ratio is {_ratio(res, per_dof_G):.2f}. See docs/reaching.md for what "
+            "drives it in this synthetic data.")
+    seeds = _seed_summary(res, pr, cr, late_cls=res.classification)
+    if seeds["n_seeds"] > 1:
+        summary = (
+            f"over {seeds['n_seeds']} dataset seeds the prediction-error ratio is < 1 in "
+            f"{seeds['seeds_agreeing_prediction_error']} (median "
+            f"{seeds['prediction_error_ratio_median']:.2f}) and the correlation ratio > 1 in "
+            f"{seeds['seeds_agreeing_correlation']} (median {seeds['correlation_ratio_median']:.2f})")
+        if cr is not None and cr <= 1.0:
+            why.append("this seed is one of the draws without the effect: " + summary
+                       + "; with 3 repetitions per target the correlation finding is weak "
+                       "relative to the trial-to-trial variability (end-posture variability "
+                       "decorrelates most, see docs/reaching.md)")
+    else:
+        summary = "one seed only"
     report: dict[str, Any] = {
         "paper": "Ijspeert, Nakanishi, Schaal: Nonlinear dynamical systems for imitation with "
                  "humanoid robots (2001), section 4.2",
@@ -154,8 +189,10 @@ def build_report(res: Results, timings: dict[str, float] | None = None) -> dict[
             "paper": "vertical neighbours are predicted better (error ratio < 1) and correlate "
                      "more (correlation ratio > 1) than horizontal ones",
             "why_not": why,
+            "summary": summary,
         },
         "classification": res.classification,
+        "seed_robustness": seeds,
         "physical": res.physical,
         "timings_s": {**res.timings, **(timings or {})},
         "machine": {"python": platform.python_version(), "platform": platform.platform()},
@@ -250,6 +287,20 @@ def write_report(res: Results, out: str | Path, figures: dict[str, Path],
                  f"-{1e3 * ph['hand_final_error_m']['max']:.2f} mm (median "
                  f"{1e3 * ph['hand_final_error_m']['median']:.2f} mm), tracking RMS "
                  f"{ph['tracking_rms_rad']['min']:.2e}-{ph['tracking_rms_rad']['max']:.2e} rad.")
+    sr = rep["seed_robustness"]
+    if sr["n_seeds"] > 1:
+        L.append(f"- Over {sr['n_seeds']} dataset seeds: prediction-error ratio < 1 in "
+                 f"{sr['seeds_agreeing_prediction_error']}, correlation ratio > 1 in "
+                 f"{sr['seeds_agreeing_correlation']} (medians "
+                 f"{sr['prediction_error_ratio_median']:.2f} and "
+                 f"{sr['correlation_ratio_median']:.2f}).\n")
+        L.append("| seed | fit NRMSE mean | max | pred. err. V/H | corr. V/H | class. target | "
+                 "class. column |\n|---|---|---|---|---|---|---|")
+        for r in sr["per_seed"]:
+            L.append(f"| {r['seed']} | {r['fit_nrmse_mean']:.4f} | {r['fit_nrmse_max']:.3f} | "
+                     f"{r['prediction_error_vertical_over_horizontal']:.2f} | "
+                     f"{r['correlation_vertical_over_horizontal']:.2f} | "
+                     f"{r['classification_target']:.2f} | {r['classification_column']:.2f} |")
     L.append("\n### Prediction error (rows: sources)\n")
     for a, s in enumerate(res.cfg.sources_cm):
         L.append(f"Source <{s[0]:g},{s[1]:g}>:\n")
