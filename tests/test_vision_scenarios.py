@@ -121,3 +121,16 @@ def test_sliding_ball_is_followed_while_it_moves():
     sel = log["vision_frame"] & (t > 1.1) & (t < 1.5)
     lag = np.linalg.norm(log["vision_estimate"][sel] - log["vision_ball"][sel], axis=1)
     assert lag.max() < 0.03
+
+
+def test_eye_panel_draws_both_views_with_the_detection(reach_ball):
+    from cpsim.vision.panel import GREEN, EyePanel
+
+    with EyePanel(reach_ball) as panel:
+        img = panel.render(600)
+    h, w = reach_ball.meta["vision"]["height"], reach_ball.meta["vision"]["width"]
+    assert img.shape == (h, 2 * w, 3) and img.dtype == np.uint8
+    assert img.std() > 10  # not blank
+    # The crosshair of the last frame's (valid) detection is drawn in each view.
+    for view in (img[:, :w], img[:, w:]):
+        assert (view[4:] == GREEN).all(axis=-1).sum() >= 10
