@@ -8,6 +8,12 @@ report.md and report.json.
 
 from __future__ import annotations
 
-from cpsim.reaching.dataset import Dataset, demo_for_target, load_dataset, make_dataset, save_dataset
+from cpsim.reaching.dataset import (
+    Dataset,
+    demo_for_target,
+    load_dataset,
+    make_dataset,
+    save_dataset,
+)
 
 __all__ = ["Dataset", "demo_for_target", "load_dataset", "make_dataset", "save_dataset"]

@@ -97,7 +97,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                     extra_seeds=args.extra_seeds)
     nb = rep["neighbours"]
     print(f"fit nrmse mean {rep['fit']['nrmse_mean']:.4f} max {rep['fit']['nrmse_max']:.4f}; "
-          f"vertical/horizontal: prediction error {nb['prediction_error_vertical_over_horizontal']:.3f}, "
+          "vertical/horizontal: prediction error "
+          f"{nb['prediction_error_vertical_over_horizontal']:.3f}, "
           f"correlation {nb['correlation_vertical_over_horizontal']:.3f}; "
           f"classification target {rep['classification']['accuracy']['target']:.3f} "
           f"column {rep['classification']['accuracy']['column']:.3f}")

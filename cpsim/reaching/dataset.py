@@ -204,7 +204,8 @@ _SWIVEL_REF = _unit(np.array([-1.0, 0.0, -1.0]))
 
 
 def _circle(geo: ArmGeometry, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Centre (T, 3) and radius (T,) of the elbow's circle for hand positions p (T, 3), and the axis."""
+    """Centre (T, 3) and radius (T,) of the elbow's circle for hand positions p (T, 3), and
+    the unit shoulder-hand axis (T, 3)."""
     d = np.linalg.norm(p, axis=-1)
     n = p / d[:, None]
     L1, L2 = geo.upper_m, geo.fore_m
@@ -283,7 +284,8 @@ def _min_jerk_u(x: np.ndarray) -> np.ndarray:
     return 10 * x**3 - 15 * x**4 + 6 * x**5
 
 
-def quantise(y: np.ndarray, lower: np.ndarray, upper: np.ndarray, bits: int = ADC_BITS) -> np.ndarray:
+def quantise(y: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+             bits: int = ADC_BITS) -> np.ndarray:
     """Round angles (T, n) to ``bits``-bit codes over each joint's range [lower, upper]."""
     levels = 2**bits - 1
     step = (upper - lower) / levels

@@ -83,7 +83,8 @@ def nrmse(y_rec: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
 
 def fit_errors(ds: Dataset, policies: Sequence[Policy]) -> np.ndarray:
     """(n_trials, n_dof) NRMSE of each policy's own rollout against its trial."""
-    return np.array([nrmse(tr.y, predict(p, tr)) for tr, p in zip(ds.trials, policies, strict=True)])
+    return np.array([nrmse(tr.y, predict(p, tr))
+                     for tr, p in zip(ds.trials, policies, strict=True)])
 
 
 def velocity_error(t: np.ndarray, y_rec: np.ndarray, y_pred: np.ndarray) -> float:
@@ -320,7 +321,8 @@ def seed_robustness(seeds: Sequence[int], cfg: Config = Config(),
         cls = classification(ds, pols)
         rows.append({
             "seed": int(sd), "fit_nrmse_mean": float(err.mean()), "fit_nrmse_max": float(err.max()),
-            "prediction_error_vertical_over_horizontal": nb["prediction_error_vertical_over_horizontal"],
+            "prediction_error_vertical_over_horizontal":
+                nb["prediction_error_vertical_over_horizontal"],
             "correlation_vertical_over_horizontal": nb["correlation_vertical_over_horizontal"],
             "classification_target": cls["accuracy"]["target"],
             "classification_column": cls["accuracy"]["column"],
