@@ -201,3 +201,15 @@ def test_eye_patch_hides_the_ball_from_one_camera_only(eye_scene):
     assert detect(renderer.render(d, cams["right"], (PATCH_GROUP["right"],)),
                   ColourThreshold()) is None
     assert detect(renderer.render(d, cams["left"]), ColourThreshold()) is not None
+
+
+def test_fast_mask_agrees_with_the_hsv_definition():
+    from cpsim.vision.segment import mask
+
+    img = np.random.default_rng(1).integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    thr = ColourThreshold()
+    h, s, v = hsv(img)
+    ref = (h >= thr.hue_min_deg) & (h <= thr.hue_max_deg) & (s >= thr.sat_min) & \
+        (v >= thr.val_min)
+    # Only pixels exactly on a threshold may differ (float rounding of the two forms).
+    assert (mask(img, thr) != ref).sum() <= 2 and ref.sum() > 1000

@@ -36,25 +36,41 @@ class Detection:
     at_border: bool
 
 
+def _hue(r: np.ndarray, g: np.ndarray, b: np.ndarray, mx: np.ndarray,
+         c: np.ndarray) -> np.ndarray:
+    """Hue [deg] from float channels, their max and chroma c > 0 (same shapes)."""
+    h = np.where(mx == r, ((g - b) / c) % 6.0,
+                 np.where(mx == g, (b - r) / c + 2.0, (r - g) / c + 4.0))
+    return h * 60.0
+
+
 def hsv(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Hue [deg], saturation and value of an (H, W, 3) uint8 image, each (H, W) float."""
     x = rgb.astype(np.float32) / 255.0
     r, g, b = x[..., 0], x[..., 1], x[..., 2]
-    mx = x.max(axis=-1)
-    mn = x.min(axis=-1)
-    c = mx - mn
-    safe = np.where(c > 0, c, 1.0)
-    h = np.where(mx == r, ((g - b) / safe) % 6.0,
-                 np.where(mx == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0)) * 60.0
-    h = np.where(c > 0, h, 0.0)
+    mx = np.maximum(np.maximum(r, g), b)
+    c = mx - np.minimum(np.minimum(r, g), b)
+    h = np.where(c > 0, _hue(r, g, b, mx, np.where(c > 0, c, 1.0)), 0.0)
     s = np.where(mx > 0, c / np.where(mx > 0, mx, 1.0), 0.0)
     return h, s, mx
 
 
 def mask(rgb: np.ndarray, thr: ColourThreshold) -> np.ndarray:
-    """(H, W) bool: pixels inside the HSV box."""
-    h, s, v = hsv(rgb)
-    return (h >= thr.hue_min_deg) & (h <= thr.hue_max_deg) & (s >= thr.sat_min) & (v >= thr.val_min)
+    """(H, W) bool: pixels inside the HSV box.
+
+    Saturation and value are tested first in integers on the whole image; the hue (the
+    costly part) only on the pixels that pass, usually a few hundred.
+    """
+    r, g, b = (rgb[..., i].astype(np.int16) for i in range(3))
+    mx = np.maximum(np.maximum(r, g), b)
+    c = mx - np.minimum(np.minimum(r, g), b)
+    cand = (mx >= thr.val_min * 255.0) & (c >= thr.sat_min * mx) & (c > 0)
+    out = np.zeros(cand.shape, dtype=bool)
+    idx = np.nonzero(cand)
+    if idx[0].size:
+        h = _hue(*(a[idx].astype(np.float32) for a in (r, g, b, mx, c)))
+        out[idx] = (h >= thr.hue_min_deg) & (h <= thr.hue_max_deg)
+    return out
 
 
 def detect(rgb: np.ndarray, thr: ColourThreshold, min_area_px: int = 8) -> Detection | None:
