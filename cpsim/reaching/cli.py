@@ -62,7 +62,9 @@ def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
         save_dataset(ds, out / "dataset.npz")
     tm["dataset_s"] = time.perf_counter() - t0
     (out / "policies").mkdir(exist_ok=True)
-    res = run_experiment(ds, Config(physical=physical), progress=show, workdir=out / "policies")
+    cfg = Config(physical=physical)
+    res = run_experiment(ds, cfg, progress=show, workdir=out / "policies",
+                         log_dir=out / "replay", log_targets=cfg.sources_cm)
     for k, tr in enumerate(ds.trials):
         if tr.rep == 0:
             h, v = tr.label_cm

@@ -246,14 +246,17 @@ def classification(ds: Dataset, policies: Sequence[Policy]) -> dict[str, Any]:
 
 
 def physical_replay(ds: Dataset, policies: Sequence[Policy], cfg: Config = Config(),
-                    progress: Progress = _quiet, workdir: str | Path | None = None
-                    ) -> dict[str, Any]:
+                    progress: Progress = _quiet, workdir: str | Path | None = None,
+                    log_dir: str | Path | None = None,
+                    log_targets: Sequence[tuple[float, float]] = ()) -> dict[str, Any]:
     """Drive the humanoid with the policy fitted at ``cfg.physical_source_cm`` to all targets.
 
     Each run: the robot starts at home, the goal comes from IK on the target (the scenario
     runner's), computed-torque control at 1 kHz tracks the plan. Returns per-target metrics.
+    The runs to ``log_targets`` (labels in cm) are saved as ``log_dir/<h>_<v>/log.npz`` for
+    ``cpsim render LOG... --side-by-side``.
     """
-    from cpsim.runner import run
+    from cpsim.runner import run, save_log
     from cpsim.scenario import scenario_from_dict
 
     i_src = ds.target_index(cfg.physical_source_cm)
@@ -275,6 +278,10 @@ def physical_replay(ds: Dataset, policies: Sequence[Policy], cfg: Config = Confi
                        "joints": list(ds.joints), "target": [h, v]},
         }, source="<reproduce>")
         res = run(sc)
+        if log_dir is not None and any(abs(h - a) + abs(v - b) < 1e-6 for a, b in log_targets):
+            d = Path(log_dir) / f"{h:g}_{v:g}"
+            d.mkdir(parents=True, exist_ok=True)
+            save_log(res, d / "log.npz")
         m = res.metrics
         rows.append({
             "target_cm": [h, v],
@@ -349,7 +356,8 @@ class Results:
 
 
 def run_experiment(ds: Dataset, cfg: Config = Config(), progress: Progress = _quiet,
-                   workdir: str | Path | None = None) -> Results:
+                   workdir: str | Path | None = None, log_dir: str | Path | None = None,
+                   log_targets: Sequence[tuple[float, float]] = ()) -> Results:
     """All of seed §4.2.2-4.2.5 on ``ds``."""
     tm: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -369,7 +377,7 @@ def run_experiment(ds: Dataset, cfg: Config = Config(), progress: Progress = _qu
     phys = None
     if cfg.physical:
         t1 = time.perf_counter()
-        phys = physical_replay(ds, pols, cfg, progress, workdir)
+        phys = physical_replay(ds, pols, cfg, progress, workdir, log_dir, log_targets)
         tm["physical_s"] = time.perf_counter() - t1
     tm["experiment_s"] = time.perf_counter() - t0
     return Results(ds=ds, cfg=cfg, policies=pols, fit_nrmse=err, prediction=pred,

@@ -303,6 +303,10 @@ def write_report(res: Results, out: str | Path, figures: dict[str, Path],
                      f"{r['prediction_error_vertical_over_horizontal']:.2f} | "
                      f"{r['correlation_vertical_over_horizontal']:.2f} | "
                      f"{r['classification_target']:.2f} | {r['classification_column']:.2f} |")
+    if res.physical:
+        L.append("\nLogs of the replays to the five source targets are in "
+                 "`replay/<h>_<v>/log.npz`; a montage: "
+                 "`cpsim render replay/*/log.npz --side-by-side --out montage.mp4`.\n")
     L.append("\n### Prediction error (rows: sources)\n")
     for a, s in enumerate(res.cfg.sources_cm):
         L.append(f"Source <{s[0]:g},{s[1]:g}>:\n")
