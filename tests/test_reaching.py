@@ -56,6 +56,9 @@ def test_demo_for_target_is_the_dataset_trial(ds):
     tr = next(tr for tr in ds.trials if tr.label_cm == (0.0, 0.0) and tr.rep == 1)
     assert joints == list(C.REACH_JOINTS)
     assert np.array_equal(t, tr.t) and np.array_equal(y, tr.y)
+    _, y_clean, _ = D.demo_for_target((0, 0), rep=1, seed=0, recorded=False)
+    assert np.array_equal(y_clean, tr.y_true)
+    assert np.array_equal(y_clean[0], D.arm_geometry(load_robot()).home)
     with pytest.raises(InputError, match=r"no target \(5, 0\)"):
         D.demo_for_target((5, 0))
 

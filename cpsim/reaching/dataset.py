@@ -463,12 +463,14 @@ def make_dataset(seed: int = 0, targets: list[int] | None = None, robot: Robot |
                    seed=int(seed))
 
 
-def demo_for_target(label_cm: tuple[float, float], rep: int = 0,
-                    seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def demo_for_target(label_cm: tuple[float, float], rep: int = 0, seed: int = 0, *,
+                    recorded: bool = True) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """A human-like demo towards the grid target ``label_cm`` = (h, v) [cm], from home.
 
-    Returns t (T,) [s], y (T, 4) recorded angles [rad] of SFE, SAA, HR, EB, and the joint
-    names. Identical to trial (target, rep) of ``make_dataset(seed)``.
+    Returns t (T,) [s] at 100 Hz, y (T, 4) angles [rad] of SFE, SAA, HR, EB, and the joint
+    names. Identical to trial (target, rep) of ``make_dataset(seed)``: with ``recorded`` the
+    recording (noise, 12 bits; its first sample is home to within 1.5 mrad), else the clean
+    angles (first sample exactly the home posture).
     """
     robot, geo = _geometry()
     labels, points = robot.reach_targets()
@@ -480,7 +482,7 @@ def demo_for_target(label_cm: tuple[float, float], rep: int = 0,
     if not (isinstance(rep, int) and rep >= 0):
         raise InputError(f"rep must be a non-negative integer, got {rep!r}")
     tr = make_trial(geo, i, (labels[i, 0], labels[i, 1]), points[i], rep, seed)
-    return tr.t.copy(), tr.y.copy(), list(JOINTS)
+    return tr.t.copy(), (tr.y if recorded else tr.y_true).copy(), list(JOINTS)
 
 
 # ---------------------------------------------------------------- files
