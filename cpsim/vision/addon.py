@@ -17,7 +17,20 @@ Goal policy (documented behaviour):
   and the two rays pass within ``max_ray_gap_m``; otherwise the tracker holds its last
   estimate and, after ``lost_after_s``, reports the target lost. An estimate that IK cannot
   reach is not sent. So the arm never reaches for garbage: at worst it keeps going towards
-  the last good estimate.
+  the last good estimate;
+- at the end of a reach the robot's own hand covers part of the ball. While the fingertip
+  (known from the joint angles) is within ``hand_zone_m`` of the estimate, a ball that is not
+  fully seen is taken as covered by the hand: the estimate is held and no loss is reported
+  (such frames are counted apart, ``vision.frames_own_hand_in_front``). A real occlusion that
+  starts while the hand is that close is therefore not reported as a loss.
+
+Metrics: ``ball_estimate_error_m`` is |estimate - ball| at the last camera frame and
+``ball_estimate_rms_m`` its RMS over the frames since the first sight (both include the lag
+after a move); ``hand_to_ball_m`` is |fingertip - ball| at the end; ``frames_lost`` counts the
+camera frames without a stereo measurement, except those with the own hand in front; the
+``vision`` dict holds the loss report (``target_lost``: intervals from the last good frame to
+the next, when each was declared, the cameras that missed the ball, the action taken) and
+counts by reason.
 """
 
 from __future__ import annotations
@@ -37,7 +50,7 @@ from cpsim.vision import schema as _schema  # noqa: F401  (registers [vision])
 from cpsim.vision.cameras import EyeRenderer, camera_at
 from cpsim.vision.gaze import GazeController, look_at
 from cpsim.vision.segment import ColourThreshold, Detection, detect
-from cpsim.vision.tracker import HELD, LOST, SEARCHING, STATUS_NAMES, TRACKING, Tracker
+from cpsim.vision.tracker import LOST, SEARCHING, STATUS_NAMES, TRACKING, Tracker
 from cpsim.vision.triangulate import triangulate
 
 if TYPE_CHECKING:

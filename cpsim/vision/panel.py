@@ -45,10 +45,9 @@ def _cross(img: np.ndarray, u: float, v: float, colour: tuple[int, int, int], r:
 def _square(img: np.ndarray, u: float, v: float, colour: tuple[int, int, int], r: int = 4) -> None:
     h, w = img.shape[:2]
     iu, iv = int(round(u - 0.5)), int(round(v - 0.5))
-    for a, b in ((iv - r, iv + r), ):
-        for row in (a, b):
-            if 0 <= row < h:
-                img[row, max(iu - r, 0):min(iu + r + 1, w)] = colour
+    for row in (iv - r, iv + r):
+        if 0 <= row < h:
+            img[row, max(iu - r, 0):min(iu + r + 1, w)] = colour
     for col in (iu - r, iu + r):
         if 0 <= col < w:
             img[max(iv - r, 0):min(iv + r + 1, h), col] = colour
