@@ -62,6 +62,14 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
                      note="paper: < 1"))
     rows.append(_row("correlation vertical/horizontal", nb["correlation_vertical_over_horizontal"],
                      "1", target=1.0, better="higher", note="paper: > 1"))
+    sr = rep["seed_robustness"]
+    if sr["n_seeds"] > 1:
+        rows.append(_row(f"prediction error vertical/horizontal, median of {sr['n_seeds']} seeds",
+                         sr["prediction_error_ratio_median"], "1", target=1.0,
+                         note=f"{sr['seeds_agreeing_prediction_error']} seeds < 1"))
+        rows.append(_row(f"correlation vertical/horizontal, median of {sr['n_seeds']} seeds",
+                         sr["correlation_ratio_median"], "1", target=1.0, better="higher",
+                         note=f"{sr['seeds_agreeing_correlation']} seeds > 1"))
     rows.append(_row("classification accuracy (target)",
                      rep["classification"]["accuracy"]["target"], "1", better="higher"))
     rows.append(_row("classification accuracy (column group)",
