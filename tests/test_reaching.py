@@ -109,7 +109,7 @@ def test_dataset_files_round_trip(tmp_path, ds):
 
 # ---------------------------------------------------------------- experiment
 def test_fit_error_bound(res):
-    # measured on this reduced set: mean 0.015, max 0.11 (full grid: 0.017, 0.24)
+    # measured on this reduced set: mean 0.016, max 0.15 (full grid, seed 0: 0.015, 0.23)
     assert res.fit_nrmse.shape == (len(TARGETS) * 3, 4)
     assert res.fit_nrmse.mean() < 0.03
     assert res.fit_nrmse.max() < 0.3
@@ -139,7 +139,8 @@ def test_correlation_symmetric_with_the_papers_diagonal(ds, res):
 def test_own_goal_predicts_own_repetitions_better_than_far_targets(res):
     own = res.prediction[0, 12]
     far = res.prediction[0, [0, 24]]
-    assert np.all(own < far)
+    # measured: own 0.026, far corners 0.44 and 0.44
+    assert np.all(own < 0.25 * far)
     # the repetition the policy was fitted to is reproduced closely (what is left is mostly the
     # velocity noise of the 12-bit recording; measured 0.014)
     k = next(n for n, tr in enumerate(res.ds.trials) if tr.target_index == 12 and tr.rep == 0)
