@@ -134,3 +134,30 @@ def test_eye_panel_draws_both_views_with_the_detection(reach_ball):
     # The crosshair of the last frame's (valid) detection is drawn in each view.
     for view in (img[:, :w], img[:, w:]):
         assert (view[4:] == GREEN).all(axis=-1).sum() >= 10
+
+
+def test_gaze_keeps_the_ball_near_the_image_centres(reach_ball):
+    log = reach_ball.log
+    t = log["t"]
+    sel = log["vision_frame"] & (t > 0.5) & (t < 1.5)  # settled, before the hand comes near
+    w, h = reach_ball.meta["vision"]["width"], reach_ball.meta["vision"]["height"]
+    off = log["vision_uv"][sel] - np.array([w / 2, h / 2])
+    assert np.abs(off).max() < 2.0  # pixels, in both eyes
+
+
+def test_same_scenario_and_seed_give_an_identical_log():
+    a = _run("reach_ball", **{"run.duration_s": 0.4})
+    b = _run("reach_ball", **{"run.duration_s": 0.4})
+    assert a.log.keys() == b.log.keys()
+    for k in a.log:
+        assert np.array_equal(a.log[k], b.log[k], equal_nan=True), k
+
+
+def test_unreachable_ball_is_refused_before_the_run():
+    from cpsim.errors import ScenarioError
+    from cpsim.runner import Simulation
+
+    sc = load_scenario("reach_ball", {"vision.ball_xyz_m": [1.5, -0.2, 1.6]})
+    with pytest.raises(ScenarioError, match=r"vision\.ball_xyz_m: got \[1\.5, -0\.2, 1\.6\]; "
+                                            r"allowed: a point the right fingertip reaches"):
+        Simulation(sc)
