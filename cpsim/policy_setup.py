@@ -89,9 +89,18 @@ def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, 
         if all(pt[k] is None for k in ("goal", "target", "target_xyz")):
             table["target"] = [0.0, 0.0]
         goal, xyz = resolve_goal(table, scenario, robot, None)
-        t = np.arange(0.0, pt["demo_duration_s"] + 1e-9, 1.0 / DEMO_RATE_HZ)
         try:
-            policy = fit(t, min_jerk(t, start, goal), **params)
+            if pt["demo"] == "human":
+                # A recorded-like human reach towards the grid target (or the centre); its own
+                # end posture is then modulated to the IK goal, as in the paper's §4.2.3.
+                from cpsim.reaching.dataset import demo_for_target
+
+                label = tuple(table["target"] or (0.0, 0.0))
+                t, y, _ = demo_for_target(label, seed=scenario.run["seed"])
+                policy = fit(t, y, **params)
+            else:
+                t = np.arange(0.0, pt["demo_duration_s"] + 1e-9, 1.0 / DEMO_RATE_HZ)
+                policy = fit(t, min_jerk(t, start, goal), **params)
         except InputError as e:
             raise ScenarioError(f"{scenario.source}: policy: {e}") from None
     else:

@@ -125,7 +125,7 @@ def test_shipped_scenarios_validate():
     from cpsim.scenario import scenarios_dir
 
     names = sorted(p.stem for p in scenarios_dir().glob("*.toml"))
-    assert names == sorted(["reach", "hold", "hold_open_loop", "push", "obstacle",
+    assert names == sorted(["reach", "reach_human", "hold", "hold_open_loop", "push", "obstacle",
                             "goal_switch", "sensor_noise", "sensor_delay", "mass_mismatch",
                             "weak_actuator", "two_arms", "reach_ball", "reach_moving_ball",
                             "ball_occluded"])

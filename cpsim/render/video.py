@@ -86,7 +86,8 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
     results: RunResults (``log`` and ``meta``); with several, each panel is ``width`` ×
         ``height`` and labelled with its scenario name and coupling on/off; the video is
         ``n · width + (n - 1) · GAP_PX`` wide (rounded up to even), and as long as the longest
-        run (a shorter one holds its last frame).
+        run (a shorter one holds its last frame). A run with vision (a [vision] table) gets
+        its two eye-camera views, with the detection drawn on them, below the scene view.
     out_path: ``.mp4`` (H.264) or ``.gif``.
     fps: frames per second of the video; speed: simulated seconds per video second.
     settings: quality and overlays, or a preset name: fast (default), shadows, mujoco.
@@ -105,6 +106,7 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
     settings = resolve_settings(settings)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     renderers: list[FrameRenderer] = []
+    eyes: list[Any] = []
     fd, tmp_name = tempfile.mkstemp(prefix=f".{out_path.stem}.", suffix=out_path.suffix,
                                     dir=out_path.parent)
     os.close(fd)
@@ -112,20 +114,25 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
     try:
         for r in results:
             renderers.append(FrameRenderer(r, width, height, spec, settings))
+            eyes.append(_eye_panel(r, width))
         longest = max(renderers, key=lambda fr: fr.duration_s)
         times = longest.t[frame_ticks(longest.t, fps, speed)]
         ticks = [[fr.tick_at(t) for t in times] for fr in renderers]
         n = len(times)
         total_w = len(renderers) * width + (len(renderers) - 1) * GAP_PX
         total_w += total_w % 2
-        frame = np.zeros((height, total_w, 3), dtype=np.uint8)
+        eye_h = max((e.h for e in eyes if e is not None), default=0)
+        frame = np.zeros((height + eye_h, total_w, 3), dtype=np.uint8)
         writer = _writer(tmp, fps)
         t0 = time.perf_counter()
         try:
             for j in range(n):
                 for i, fr in enumerate(renderers):
                     x = i * (width + GAP_PX)
-                    frame[:, x:x + width] = fr.render(ticks[i][j])
+                    frame[:height, x:x + width] = fr.render(ticks[i][j])
+                    if eyes[i] is not None:
+                        panel = eyes[i].render(ticks[i][j])
+                        frame[height:height + panel.shape[0], x:x + panel.shape[1]] = panel
                 writer.append_data(frame)
                 if progress:
                     _progress(out_path.name, j, n, t0)
@@ -143,4 +150,17 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
     finally:
         for fr in renderers:
             fr.close()
+        for e in eyes:
+            if e is not None:
+                e.close()
     return out_path
+
+
+def _eye_panel(result: Any, width: int) -> Any:
+    """The eye-camera panel of a vision run, two views side by side across ``width``."""
+    if "vision" not in result.meta:
+        return None
+    from cpsim.vision.panel import EyePanel
+
+    w = (width // 2) & ~1
+    return EyePanel(result, width=w, height=(w * 3 // 4) & ~1)

@@ -295,6 +295,10 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
                            "two grid coordinates from -40, -20, 0, 20, 40 (cm)")
     if policy["joints"] is None:
         policy["joints"] = [j for arm in policy["arms"] for j in _reach_joints(arm)]
+    if policy["demo"] == "human" and (policy["source"] != "reach" or any(
+            arm != "right" for arm in policy["arms"])):
+        raise chk.fail("policy.demo", "human", 'a human-like demo only for source = "reach" '
+                       'with arms = ["right"]; otherwise "min_jerk"')
     given = [k for k in ("target", "target_xyz", "goal") if policy[k] is not None]
     if len(given) > 1:
         raise chk.problem("policy", " and ".join(given), "at most one of target, target_xyz, goal")

@@ -59,7 +59,11 @@ POLICY = {
                         "(world frame); its goal comes from IK.", length=3),
     "goal": Field("floats", None, "rad", "Goal joint angles, one per driven joint (overrides "
                   "the target)."),
-    "demo_duration_s": Field("float", 2.0, "s", "Duration of the built-in demonstration.",
+    "demo": Field("str", "min_jerk", doc="Built-in demonstration: minimum jerk in joint space "
+                  "(demo_duration_s long), or a human-like reach of the synthetic reaching "
+                  "dataset (cpsim.reaching; right arm, grid targets, seeded by run.seed).",
+                  choices=("min_jerk", "human")),
+    "demo_duration_s": Field("float", 2.0, "s", "Duration of the minimum-jerk demonstration.",
                              min=0.2, max=20.0),
     "kind": Field("str", "cp2001", doc="Policy kind.", choices=("cp2001", "dmp")),
     "n_basis": Field("int", 25, doc="Basis functions per DOF.", min=2, max=200),
