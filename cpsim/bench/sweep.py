@@ -27,6 +27,35 @@ def _noop(x: int) -> int:
     return x
 
 
+def _run_chunk(chunk: list) -> float:
+    """Run some sweep runs in this (pool) process; return their wall time [s]."""
+    from cpsim.sweep.execute import run_one
+
+    t0 = time.perf_counter()
+    for r in chunk:
+        run_one(r)
+    return time.perf_counter() - t0
+
+
+def _plain_processes(runs: list, warm: Any) -> float:
+    """Wall time of the runs split over WORKERS plain processes (no Dask), warmed first.
+
+    The machine's own ceiling for the speed-up: what two processes get from two cores under
+    the load of the moment, against which Dask's speed-up is judged.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from cpsim.sweep.execute import warm_up
+
+    with ProcessPoolExecutor(WORKERS, mp_context=mp.get_context("spawn"),
+                             initializer=warm_up, initargs=(warm,)) as pool:
+        list(pool.map(_run_chunk, [[] for _ in range(WORKERS)]))  # both processes up
+        t0 = time.perf_counter()
+        list(pool.map(_run_chunk, [runs[i::WORKERS] for i in range(WORKERS)]))
+        return time.perf_counter() - t0
+
+
 def _spec(duration_s: float) -> Any:
     from cpsim.sweep.spec import sweep_from_dict
 
@@ -80,11 +109,13 @@ def run(quick: bool) -> list[dict]:
         t_serials: list[float] = []
         t_dasks: list[float] = []
         computes: list[float] = []
+        t_plains: list[float] = []
         for _ in range(repeats):
             t_serials.append(serial())
             td, tc = on_dask(client)
             t_dasks.append(td)
             computes.append(tc)
+            t_plains.append(_plain_processes(runs, runs[0].scenario))
         # Round trip of a task that does nothing, one at a time.
         trips = []
         for i in range(5 if quick else 30):
@@ -111,6 +142,10 @@ def run(quick: bool) -> list[dict]:
         {"section": SECTION, "name": "speed-up (serial / Dask)", "value": t_serial / t_dask,
          "unit": "x", "target": 1.8, "better": "higher",
          "note": f"{WORKERS} worker processes, 1 thread each"},
+        {"section": SECTION, "name": "ceiling: 2 plain processes", "value":
+         t_serial / min(t_plains), "unit": "x", "note": "speed-up of the same runs split over "
+         f"{WORKERS} spawned processes without Dask, measured alongside: what the cores give "
+         f"under the load of the moment (best of {', '.join(f'{t:.2f}' for t in t_plains)} s)"},
         {"section": SECTION, "name": "Dask overhead per run", "value": overhead_ms,
          "unit": "ms", "note": f"({WORKERS} x wall - sum of run times) / runs; run times sum "
                  f"to {compute:.2f} s"},

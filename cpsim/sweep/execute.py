@@ -25,6 +25,9 @@ from cpsim.errors import CpsimError
 from cpsim.sweep.plan import RunSpec
 from cpsim.sweep.results import METRIC_COLUMNS
 
+#: Dask settings of the local cluster's workers (a remote cluster keeps its own).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 #: Called with each finished row, in completion order.
 OnRow = Callable[[dict[str, Any]], None]
 
@@ -91,6 +94,7 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]
     """
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -109,8 +113,11 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main else None
     try:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        # The workers' statistical profiler samples every thread's stack every 10 ms, holding
+        # the GIL that the (pure-Python) control loop needs: off, as in WORKER_CONFIG.
+        with dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
     finally:
         if in_main and previous is not None:
             signal.signal(signal.SIGINT, previous)
