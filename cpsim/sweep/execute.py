@@ -26,7 +26,14 @@ from cpsim.sweep.plan import RunSpec
 from cpsim.sweep.results import METRIC_COLUMNS
 
 #: Dask settings of the local cluster's workers (a remote cluster keeps its own).
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    # Event-loop health check, memory and system monitors wake the worker's loop thread every
+    # 20, 100 and 500 ms, each time taking the GIL from the run: less often is enough here.
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 #: Called with each finished row, in completion order.
 OnRow = Callable[[dict[str, Any]], None]
