@@ -227,17 +227,21 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None, 
                   check_names: bool = True) -> Scenario:
     """Load and validate a scenario file (or a shipped scenario's name, e.g. ``"hold"``)."""
     path = resolve_scenario_path(path)
-    source = str(path)
+    return scenario_from_dict(read_toml(path), source=str(path), base_dir=path.parent,
+                              default_name=path.stem, overrides=overrides,
+                              check_names=check_names)
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file; an unreadable or malformed file is a one-line ScenarioError."""
     try:
         text = path.read_text()
     except OSError as e:
-        raise ScenarioError(f"{source}: cannot read the file ({e.strerror})") from None
+        raise ScenarioError(f"{path}: cannot read the file ({e.strerror})") from None
     try:
-        raw = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{source}: not valid TOML: {e}") from None
-    return scenario_from_dict(raw, source=source, base_dir=path.parent, default_name=path.stem,
-                              overrides=overrides, check_names=check_names)
+        raise ScenarioError(f"{path}: not valid TOML: {e}") from None
 
 
 def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",

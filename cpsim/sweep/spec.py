@@ -159,17 +159,11 @@ _MISSING = object()
 def load_sweep(path: str | Path) -> SweepSpec:
     """Load and validate a sweep file. The base scenario is read but not yet validated per run
     (:func:`cpsim.sweep.plan.expand` validates every run before any runs)."""
+    from cpsim.scenario.load import read_toml
+
     path = Path(path)
-    source = str(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ScenarioError(f"{source}: cannot read the file ({e.strerror})") from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{source}: not valid TOML: {e}") from None
-    return sweep_from_dict(raw, source=source, base_dir=path.parent, default_name=path.stem)
+    return sweep_from_dict(read_toml(path), source=str(path), base_dir=path.parent,
+                           default_name=path.stem)
 
 
 def sweep_from_dict(raw: dict[str, Any], *, source: str = "<sweep>",
