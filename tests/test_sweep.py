@@ -137,6 +137,21 @@ def test_a_failing_run_is_a_row_with_its_error(runs, client, tmp_path):
     assert all(r["status"] == "ok" and r["tracking_rms_rad"] > 0 for r in others)
 
 
+def test_a_diverged_run_is_a_row_marked_diverged(runs):
+    from dataclasses import replace
+
+    from cpsim.scenario import load_scenario
+
+    # A 1 MN push on the hand blows the arm up within a tick of its onset (0.7 s).
+    blown = load_scenario("push", {"run.duration_s": 1.0, "perturbation.0.force_n": [0, 0, 1e6],
+                                   "model.torque_scale": 10.0})
+    todo = [replace(runs[0], scenario=blown), runs[1]]
+    rows = _collect(todo, workers=0)
+    bad = rows[todo[0].run_id]
+    assert bad["status"] == "diverged" and bad["diverged"] in (True, "True")
+    assert rows[todo[1].run_id]["status"] == "ok"
+
+
 def test_interrupted_then_resumed_sweep_records_each_run_once(runs, client, tmp_path,
                                                               capsys):
     sweep_file = tmp_path / "small.toml"
