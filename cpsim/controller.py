@@ -55,6 +55,12 @@ else:  # pragma: no cover
     _USE_NUMBA = False
 
 
+#: Rows of the controller's packed buffer: desired angle, velocity, acceleration of all joints,
+#: reference acceleration, gains, damping, torque limits, last clipped torque.
+N_ROWS = 9
+R_Y, R_YD, R_YDD, R_A, R_KP, R_KD, R_DAMP, R_LIM, R_TAU = range(N_ROWS)
+
+
 def _gain(value: float | Sequence[float] | np.ndarray, n: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -91,24 +97,27 @@ class ComputedTorqueController:
             raise InputError(f"driven joints must be distinct, got {list(driven)}")
         wn = _gain(omega_n, n, "omega_n")
         zt = _gain(zeta, n, "zeta")
-        self.kp = wn * wn
-        self.kd = 2.0 * zt * wn
+        # Every per-joint vector lives in one packed (N_ROWS, 30) buffer (rows named below) so
+        # that a compiled tick (cpsim.runner) takes one array instead of nine; the attributes
+        # are row views, and setters write into the rows in place.
+        self._buf = np.zeros((N_ROWS, n))
+        self._buf[R_KP] = wn * wn
+        self._buf[R_KD] = 2.0 * zt * wn
         self.posture = np.array(robot.home_q if posture is None else posture, dtype=float)
         if self.posture.shape != (n,):
             raise InputError(f"posture must have shape ({n},), got {self.posture.shape}")
         self._model = robot.pin_model
         self._data = robot.pin_model.createData()
-        self._damping = np.asarray(robot.damping, dtype=float).copy()
-        self._limits = np.asarray(robot.torque_limits, dtype=float).copy()
+        b = self._buf
+        b[R_DAMP] = np.asarray(robot.damping, dtype=float)
+        b[R_LIM] = np.asarray(robot.torque_limits, dtype=float)
+        self._damping, self._limits, self._tau, self._a = b[R_DAMP], b[R_LIM], b[R_TAU], b[R_A]
         self._neg_limits = -self._limits
         # Desired position / velocity / acceleration of all 30 joints; the driven entries are
         # overwritten every call, the others keep the posture with zero velocity/acceleration.
-        self._y = self.posture.copy()
-        self._yd = np.zeros(n)
-        self._ydd = np.zeros(n)
-        self._a = np.zeros(n)
+        b[R_Y] = self.posture
+        self._y, self._yd, self._ydd = b[R_Y], b[R_YD], b[R_YDD]
         self._tmp = np.zeros(n)
-        self._tau = np.zeros(n)
         self._sat = np.zeros(n, dtype=bool)
         # A slice when the driven joints are contiguous (e.g. the four reach joints): cheaper
         # to scatter into than an index array.
@@ -117,6 +126,24 @@ class ComputedTorqueController:
         self._didx: slice | np.ndarray = (
             slice(lo, lo + len(self.driven_idx)) if contiguous else self.driven_idx
         )
+
+    @property
+    def kp(self) -> np.ndarray:
+        """(30,) position gains omega_n^2 [1/s^2] (a view; assign to change)."""
+        return self._buf[R_KP]
+
+    @kp.setter
+    def kp(self, value: np.ndarray) -> None:
+        self._buf[R_KP] = _gain(value, self._buf.shape[1], "kp")
+
+    @property
+    def kd(self) -> np.ndarray:
+        """(30,) velocity gains 2 zeta omega_n [1/s] (a view; assign to change)."""
+        return self._buf[R_KD]
+
+    @kd.setter
+    def kd(self, value: np.ndarray) -> None:
+        self._buf[R_KD] = _gain(value, self._buf.shape[1], "kd")
 
     @property
     def torque_limits(self) -> np.ndarray:
@@ -128,7 +155,7 @@ class ComputedTorqueController:
         arr = np.asarray(value, dtype=float)
         if arr.shape != self._limits.shape or np.any(np.isnan(arr)) or np.any(arr < 0):
             raise InputError(f"torque_limits must be a non-negative {self._limits.shape} array")
-        self._limits = arr.copy()
+        self._limits[:] = arr  # in place: the packed buffer stays the one source
         self._neg_limits = -self._limits
 
     @property

@@ -22,9 +22,14 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import pinocchio as pin
+from numba import njit
 
 from cpsim import constants, perturbations
+from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
+from cpsim.errors import InputError
+from cpsim.policy import kernels as _pk
 from cpsim.robot import Robot, load_robot
 from cpsim.scenario.load import PHYSICS_DT_S
 from cpsim.scenario.types import Scenario
@@ -33,6 +38,155 @@ from cpsim.policy_setup import build_policy, resolve_goal
 #: A run is marked diverged when a joint speed exceeds this [rad/s] or a value is not finite.
 DIVERGED_SPEED = 1e3
 
+# --------------------------------------------------------------------------- fused tick kernels
+# The per-tick glue of the loop (log rows, divergence check, policy step, reference acceleration,
+# damping, clipping, actuator weakness, the actuator map) in three compiled calls instead of
+# some thirty numpy calls. They do the same floating-point operations in the same order as the
+# reference path (``Simulation.use_kernels = False``), so both give bit-identical logs (tested).
+# No ``nogil``: releasing and taking back the GIL costs more than these calls do.
+# All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
+# block per log key, so that every log array is a contiguous view and nothing is copied at the
+# end; entry (k, i) of a block at offset o and width w is L[o + k w + i]. ``I`` holds the block
+# offsets (I_Q ... I_END), the position in I of the actuated joint indices (I_ACT), then the
+# driven joint indices, then the actuated joint indices.
+I_Q, I_QD, I_Y, I_YD, I_YDD, I_R, I_S, I_FED, I_GOAL, I_TAU, I_SAT, I_CON, I_MOC, I_END, \
+    I_ACT = range(15)
+N_I = 15
+#: Rows of the runner's work buffer ``RW`` (n_joints wide): actuator strength, goal, gear.
+RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
+
+
+@njit(cache=True, inline="always")
+def _sense(L, k, qpos, qvel, I, nd, limit):
+    """Log q, q_dot and fed = q[driven] at row k; 1 when q_dot is not finite or too fast."""
+    nj = qpos.shape[0]
+    oq, oqd, of = I[I_Q] + k * nj, I[I_QD] + k * nj, I[I_FED] + k * nd
+    bad = 0
+    for i in range(nj):
+        L[oq + i] = qpos[i]
+        v = qvel[i]
+        L[oqd + i] = v
+        if not abs(v) < limit:  # NaN fails too
+            bad = 1
+    if bad:
+        return 1
+    for j in range(nd):
+        L[of + j] = qpos[I[N_I + j]]
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
+    """Step the policy from the fed row of L (k > 0), log plan, phase and goal, and write the
+    controller's desired vectors and reference acceleration into CB. 1 when fed is not finite."""
+    kd = k * nd
+    of = I[I_FED] + kd
+    if k > 0:
+        if _pk.step_numba(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
+            return 1
+    oy, oyd, oydd = I[I_Y] + kd, I[I_YD] + kd, I[I_YDD] + kd
+    o_r, o_s, og = I[I_R] + kd, I[I_S] + kd, I[I_GOAL] + kd
+    for j in range(nd):
+        y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
+        L[oy + j] = y
+        L[oyd + j] = yd
+        L[oydd + j] = ydd
+        if kind == 0:
+            L[o_r + j] = S[_pk.R_RHO, j]
+            L[o_s + j] = S[_pk.R_S, j]
+        else:
+            x = S[_pk.R_RHO, j]
+            L[o_r + j] = 1.0 - x
+            L[o_s + j] = x
+        L[og + j] = RW[RW_GOAL, j]
+        i = I[N_I + j]
+        CB[_ctl.R_Y, i] = y
+        CB[_ctl.R_YD, i] = yd
+        CB[_ctl.R_YDD, i] = ydd
+    nj = CB.shape[1]
+    oq, oqd = I[I_Q] + k * nj, I[I_QD] + k * nj
+    for i in range(nj):
+        CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
+                           + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
+                           + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
+    return 0
+
+
+@njit(cache=True)
+def _tick_sense(L, k, qpos, qvel, I, nd, limit):
+    """Sensing only (ticks with hooks in Python between sensing and the policy)."""
+    return _sense(L, k, qpos, qvel, I, nd, limit)
+
+
+@njit(cache=True)
+def _tick_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
+    """Policy and reference acceleration only (after Python hooks); see :func:`_plan`."""
+    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW)
+
+
+@njit(cache=True)
+def _tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW, qpos,
+                     qvel, limit):
+    """Sensing, policy and reference acceleration in one call: 1 diverged, 2 fed not finite."""
+    if _sense(L, k, qpos, qvel, I, nd, limit):
+        return 1
+    if _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
+        return 2
+    return 0
+
+
+@njit(cache=True)
+def _tick_act(L, k, I, CB, sat, tau_raw, RW, ctrl, mocap):
+    """Damping, clipping (as ``ComputedTorqueController.compute``), weakness, the log of tau,
+    saturation and mocap positions, and ctrl = tau[act_joint] / gear."""
+    nj = tau_raw.shape[0]
+    oqd, ot, osat = I[I_QD] + k * nj, I[I_TAU] + k * nj, I[I_SAT] + k * nj
+    for i in range(nj):
+        t = tau_raw[i] + CB[_ctl.R_DAMP, i] * L[oqd + i]
+        tau_raw[i] = t
+        lim = CB[_ctl.R_LIM, i]
+        if t > lim:
+            t = lim
+            sat[i] = True
+        elif t < -lim:
+            t = -lim
+            sat[i] = True
+        else:
+            sat[i] = False
+        CB[_ctl.R_TAU, i] = t
+        L[ot + i] = t * RW[RW_STRENGTH, i]
+        L[osat + i] = 1.0 if sat[i] else 0.0
+    a0 = I[I_ACT]
+    for c in range(ctrl.shape[0]):
+        ctrl[c] = L[ot + I[a0 + c]] / RW[RW_GEAR, c]
+    om = I[I_MOC] + k * 3 * mocap.shape[0]
+    for b in range(mocap.shape[0]):
+        for x in range(3):
+            L[om + 3 * b + x] = mocap[b, x]
+
+
+
+def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
+    """Make the on-disk numba cache of ``dispatchers`` stale when any of ``modules`` changes.
+
+    Numba keys a cached function on its own file only, but the tick kernels compile in the
+    policy step (cpsim.policy.kernels) and the controller's row layout (cpsim.controller):
+    without this an edit there would leave a stale compiled copy in use. The index stamp is a
+    private attribute of numba's cache; if it moves, caching still works, with that caveat.
+    """
+    import os
+
+    try:
+        stamp = tuple((os.stat(m.__file__).st_mtime, os.stat(m.__file__).st_size)
+                      for m in modules)
+        for disp in dispatchers:
+            disp._cache._cache_file._source_stamp = stamp
+    except (AttributeError, OSError, TypeError):  # pragma: no cover - numba internals moved
+        pass
+
+
+_tie_cache_to_sources((_tick_sense, _tick_plan, _tick_sense_plan, _tick_act),
+                      (sys.modules[__name__], _pk, _ctl))
 
 class Addon:
     """A part of a run beside the policy and the perturbations (e.g. vision that sets goals).
@@ -143,6 +297,9 @@ class Simulation:
         self.policy.reset(start=self.posture[self.driven_idx], goal=self.goal)
         for addon in self.addons:
             addon.bind(self)
+        # The scene is fixed once built. MjSpec.to_xml takes 15-60 ms: set-up work, which
+        # was a third of the wall time of a 2 s run when done after the loop.
+        self._scene_xml: str | None = None
 
     def _apply_model_variations(self, m: dict[str, Any]) -> None:
         """Change the simulated model only; the controller keeps the nominal one."""
@@ -157,22 +314,13 @@ class Simulation:
         self.goal = np.asarray(goal, dtype=float)
         self.policy.set_goal(self.goal)
 
-    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
-        """Simulate the whole scenario and return the log."""
-        n, nj, nd = self.n_ticks, len(constants.JOINTS), len(self.driven)
-        m, d = self.model, self.data
-        qadr, dadr, didx = self.robot.qpos_adr, self.robot.dof_adr, self.driven_idx
-        log_q = self.log_q = np.zeros((n, nj))
-        log_qd = np.zeros((n, nj))
-        log_y, log_yd, log_ydd = np.zeros((n, nd)), np.zeros((n, nd)), np.zeros((n, nd))
-        log_r, log_s = np.zeros((n, nd)), np.zeros((n, nd))
-        log_fed, log_goal = np.zeros((n, nd)), np.zeros((n, nd))
-        log_tau, log_sat = np.zeros((n, nj)), np.zeros((n, nj), dtype=bool)
+    #: Run the loop through the fused compiled tick kernels; False runs the reference path
+    #: (numpy glue, one call per operation). Both give bit-identical logs.
+    use_kernels: bool = True
+
+    def _schedule(self, n: int) -> tuple[dict, dict, np.ndarray]:
+        """Onset and end ticks of the perturbations, and the (n, n_perturbations) active mask."""
         log_active = np.zeros((n, len(self.kinds)), dtype=bool)
-        log_contact = np.zeros(n)
-        # Mocap bodies (hold anchors, moving props) so that a replay puts them where they were.
-        log_mocap = np.zeros((n, self.model.nmocap, 3))
-        addons = self.addons
         starts: dict[int, list[perturbations.Kind]] = {}
         stops: dict[int, list[perturbations.Kind]] = {}
         windows = []
@@ -189,7 +337,70 @@ class Simulation:
                 windows.append((i, k0, k0 + 1))
         for i, k0, k1 in windows:
             log_active[k0:k1, i] = True
+        return starts, stops, log_active
 
+    def _kernels_apply(self) -> bool:
+        """The fused path needs the numba policy backend, a known policy kind and joints whose
+        qpos / dof addresses are contiguous (true of the db model: views, no copies)."""
+        nj = len(constants.JOINTS)
+        qa, da = self.robot.qpos_adr, self.robot.dof_adr
+        return (self.use_kernels and self.policy.backend == "numba"
+                and self.policy.kind in ("cp2001", "dmp")
+                and len(qa) == nj and len(da) == nj
+                and np.array_equal(qa, np.arange(qa[0], qa[0] + nj))
+                and np.array_equal(da, np.arange(da[0], da[0] + nj))
+                and self.model.nu == len(self.act_joint))
+
+    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+        """Simulate the whole scenario and return the log."""
+        n = self.n_ticks
+        starts, stops, log_active = self._schedule(n)
+        if self._kernels_apply():
+            log, diverged_at = self._loop_kernels(n, starts, stops, progress)
+        else:
+            log, diverged_at = self._loop_reference(n, starts, stops, progress)
+        if progress is not None:
+            progress(1.0)
+        end = n if diverged_at is None else diverged_at + 1
+        log = {k: np.ascontiguousarray(v[:end]) for k, v in log.items()}
+        log["active"] = log_active[:end]
+        log = {"t": np.arange(end) * self.dt, **{k: log[k] for k in _LOG_KEYS}}
+        addons = self.addons
+        for addon in addons:
+            log.update({k: v[:end] for k, v in addon.log(self, n).items()})
+        meta = {
+            "scenario": self.scenario.as_dict(), "name": self.scenario.name,
+            "seed": self.seed, "coupling": self.coupling, "joints": list(constants.JOINTS),
+            "driven": self.driven, "dt": self.dt,
+            "perturbations": [k.info() for k in self.kinds],
+            "target_xyz": None if self.target_xyz is None else list(self.target_xyz),
+            "switch_targets": {str(i): (None if v is None else list(v))
+                               for i, v in self.switch_targets.items()},
+            "hand_site": constants.R_FINGERTIP,
+            "diverged": diverged_at is not None,
+            "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
+            "scene_xml": self.robot_xml(),
+        }
+        for addon in addons:
+            meta.update(addon.info())
+        return RunResult(log=log, meta=meta)
+
+    def _loop_reference(self, n: int, starts: dict, stops: dict,
+                        progress: Callable[[float], None] | None) -> tuple[dict, int | None]:
+        """The loop in plain numpy: the specification the fused path is tested against."""
+        nj, nd = len(constants.JOINTS), len(self.driven)
+        m, d = self.model, self.data
+        qadr, dadr, didx = self.robot.qpos_adr, self.robot.dof_adr, self.driven_idx
+        log_q = self.log_q = np.zeros((n, nj))
+        log_qd = np.zeros((n, nj))
+        log_y, log_yd, log_ydd = np.zeros((n, nd)), np.zeros((n, nd)), np.zeros((n, nd))
+        log_r, log_s = np.zeros((n, nd)), np.zeros((n, nd))
+        log_fed, log_goal = np.zeros((n, nd)), np.zeros((n, nd))
+        log_tau, log_sat = np.zeros((n, nj)), np.zeros((n, nj), dtype=bool)
+        log_contact = np.zeros(n)
+        # Mocap bodies (hold anchors, moving props) so that a replay puts them where they were.
+        log_mocap = np.zeros((n, self.model.nmocap, 3))
+        addons = self.addons
         pol, ctrl = self.policy, self.controller
         y, yd, ydd = (np.array(a, dtype=float) for a in pol.output())
         diverged_at = None
@@ -231,44 +442,121 @@ class Simulation:
                 log_contact[k] = _contact_normal_force(m, d)
             if progress is not None and k % report_every == 0:
                 progress(k / n)
-        if progress is not None:
-            progress(1.0)
+        log = {"q": log_q, "qd": log_qd, "plan_y": log_y, "plan_yd": log_yd,
+               "plan_ydd": log_ydd, "phase_r": log_r, "phase_s": log_s, "fed_y": log_fed,
+               "goal": log_goal, "tau": log_tau, "saturated": log_sat,
+               "contact_force": log_contact, "mocap_pos": log_mocap}
+        return log, diverged_at
 
-        end = n if diverged_at is None else diverged_at + 1
-        log = {
-            "t": np.arange(end) * self.dt, "q": log_q[:end], "qd": log_qd[:end],
-            "plan_y": log_y[:end], "plan_yd": log_yd[:end], "plan_ydd": log_ydd[:end],
-            "phase_r": log_r[:end], "phase_s": log_s[:end], "fed_y": log_fed[:end],
-            "goal": log_goal[:end], "tau": log_tau[:end], "saturated": log_sat[:end],
-            "active": log_active[:end], "contact_force": log_contact[:end],
-            "mocap_pos": log_mocap[:end],
-        }
-        for addon in addons:
-            log.update({k: v[:end] for k, v in addon.log(self, n).items()})
-        meta = {
-            "scenario": self.scenario.as_dict(), "name": self.scenario.name,
-            "seed": self.seed, "coupling": self.coupling, "joints": list(constants.JOINTS),
-            "driven": self.driven, "dt": self.dt,
-            "perturbations": [k.info() for k in self.kinds],
-            "target_xyz": None if self.target_xyz is None else list(self.target_xyz),
-            "switch_targets": {str(i): (None if v is None else list(v))
-                               for i, v in self.switch_targets.items()},
-            "hand_site": constants.R_FINGERTIP,
-            "diverged": diverged_at is not None,
-            "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
-            "scene_xml": self.robot_xml(),
-        }
-        for addon in addons:
-            meta.update(addon.info())
-        return RunResult(log=log, meta=meta)
+    def _loop_kernels(self, n: int, starts: dict, stops: dict,
+                      progress: Callable[[float], None] | None) -> tuple[dict, int | None]:
+        """The same loop with its glue in three compiled calls per tick (see _tick_*).
+
+        Ticks with Python hooks (a perturbation's onset or end, an addon, a sensor fault) split
+        sensing from the policy step so the hooks run in between, in the documented order.
+        """
+        nj, nd = len(constants.JOINTS), len(self.driven)
+        m, d = self.model, self.data
+        nmoc, nu = m.nmocap, m.nu
+        widths = (nj, nj, nd, nd, nd, nd, nd, nd, nd, nj, nj, 1, 3 * nmoc)
+        offs = n * np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)  # I_Q ... I_END
+        I = np.concatenate([offs, [N_I + nd], self.driven_idx, self.act_joint]).astype(np.int64)
+        L = np.zeros(int(offs[-1]))
+        col = {name: L[offs[i]:offs[i + 1]].reshape(n, widths[i]) for i, name in enumerate(
+            ("q", "qd", "plan_y", "plan_yd", "plan_ydd", "phase_r", "phase_s", "fed_y", "goal",
+             "tau", "saturated", "contact_force", "mocap_pos"))}
+        self.log_q = col["q"]
+        fed_log, con_log = col["fed_y"], col["contact_force"]
+        RW = np.zeros((3, max(nj, nu, nd)))
+        RW[RW_GEAR, :nu] = self.act_gear
+        qa0, da0 = int(self.robot.qpos_adr[0]), int(self.robot.dof_adr[0])
+        qpos, qvel = d.qpos[qa0:qa0 + nj], d.qvel[da0:da0 + nj]  # views into MjData
+        dctrl, mocap = d.ctrl, d.mocap_pos
+        pol, ctrl = self.policy, self.controller
+        CB, sat, a = ctrl._buf, ctrl._sat, ctrl._buf[_ctl.R_A]
+        pm, pdata = ctrl._model, ctrl._data
+        kind, S, W, CH, Q, P = pol._args
+        method, coupled, dt, limit = pol._m, int(bool(self.coupling)), float(self.dt), DIVERGED_SPEED
+        hook_ticks = set(starts) | set(stops)
+        addons = self.addons
+        report_every = max(n // 20, 1)
+        n_sub = self.n_sub
+        rnea, step = pin.rnea, mujoco.mj_step
+        sense_plan, sense, plan, act = _tick_sense_plan, _tick_sense, _tick_plan, _tick_act
+        RW[RW_STRENGTH, :nj] = self.strength
+        RW[RW_GOAL, :nd] = self.goal
+        diverged_at = None
+        # Sensing and the policy are split only on ticks with Python work between them; a
+        # sensor fault is switched on and off at hook ticks, so ``split`` changes only there.
+        split = bool(addons) or self.sensor is not None
+        for k in range(n):
+            if split or k in hook_ticks:
+                if sense(L, k, qpos, qvel, I, nd, limit):
+                    diverged_at = k
+                    break
+                self.last_fed = fed_log[k - 1] if k > 0 else self.last_fed
+                for kind_ in stops.get(k, ()):
+                    kind_.stop(self)
+                for kind_ in starts.get(k, ()):
+                    kind_.start(self)
+                for addon in addons:
+                    addon.tick(self, k)
+                fed = fed_log[k]
+                if self.sensor is not None:
+                    fed[:] = self.sensor.read(self, k, fed.copy())
+                self.last_fed = fed
+                RW[RW_STRENGTH, :nj] = self.strength
+                RW[RW_GOAL, :nd] = self.goal
+                split = bool(addons) or self.sensor is not None
+                if plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
+                    raise InputError(f"y_actual must be finite; got {fed} (the state was not "
+                                     "advanced)")
+            else:
+                r = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW,
+                               qpos, qvel, limit)
+                if r:
+                    if r == 1:
+                        diverged_at = k
+                        break
+                    raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
+                                     "was not advanced)")
+            act(L, k, I, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
+            if n_sub == 1:
+                step(m, d)
+            else:
+                for _ in range(n_sub):
+                    step(m, d)
+            if d.ncon:
+                con_log[k, 0] = _contact_normal_force(m, d)
+            if progress is not None and k % report_every == 0:
+                progress(k / n)
+        last = n - 1 if diverged_at is None else diverged_at - 1
+        if last >= 0:
+            self.last_fed = fed_log[last]
+        col["saturated"] = col["saturated"] != 0.0
+        col["contact_force"] = col["contact_force"][:, 0]
+        col["mocap_pos"] = col["mocap_pos"].reshape(n, nmoc, 3)
+        return col, diverged_at
 
     def robot_xml(self) -> str:
         """The scene with its props as one self-contained MJCF string, so a log can be replayed.
 
         It is the nominal scene: model variations (masses, damping) do not change how it looks.
+        Made once per simulation (see :meth:`prepare`).
         """
-        return self.spec.to_xml()
+        if self._scene_xml is None:
+            self._scene_xml = self.spec.to_xml()
+        return self._scene_xml
 
+    def prepare(self) -> None:
+        """Do the set-up work that ``run`` would otherwise do first (the scene's XML for the
+        log), so that a timed ``run`` measures the loop. ``cpsim.runner.run`` calls it."""
+        self.robot_xml()
+
+
+#: Log keys filled by the loop, in the order of the log (after "t").
+_LOG_KEYS = ("q", "qd", "plan_y", "plan_yd", "plan_ydd", "phase_r", "phase_s", "fed_y", "goal",
+             "tau", "saturated", "active", "contact_force", "mocap_pos")
 
 _FORCE = np.zeros(6)
 
@@ -291,6 +579,7 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
     from cpsim.metrics import compute_metrics
 
     sim = Simulation(scenario, seed=seed, coupling=coupling)
+    sim.prepare()
     cb = _progress_bar(scenario.name) if progress is True else (progress or None)
     t0 = time.perf_counter()
     result = sim.run(progress=cb)

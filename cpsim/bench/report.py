@@ -19,6 +19,18 @@ from typing import Any
 PACKAGES = ("numpy", "mujoco", "pin", "numba", "scipy", "movement-primitives", "pydmps")
 
 
+def _cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo), else platform.processor()."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def machine_info() -> dict[str, Any]:
     """Platform, CPU count, Python and package versions (None when not installed)."""
     versions: dict[str, str | None] = {}
@@ -29,7 +41,7 @@ def machine_info() -> dict[str, Any]:
             versions[name] = None
     return {
         "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
+        "processor": _cpu_model(),
         "cpu_count": os.cpu_count(),
         # timings on a shared machine are only as good as its idleness: record it
         "loadavg_1_5_15": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
@@ -114,3 +126,29 @@ def write_json(path: str | Path, rows: list[dict[str, Any]], quick: bool) -> Non
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def format_markdown(doc: dict[str, Any], sections: Iterable[str] | None = None) -> str:
+    """A Markdown table of a bench JSON document (as written by :func:`write_json`), headed by
+    its date, machine and versions; ``sections`` limits the rows (default: all)."""
+    m = doc["machine"]
+    pk = ", ".join(f"{k} {v}" for k, v in m["packages"].items() if v)
+    load = m.get("loadavg_1_5_15")
+    head = [f"Measured {doc['date']} on {m['platform']}, {m['processor']}, {m['cpu_count']} "
+            f"CPUs, Python {m['python']}; {pk}"
+            + (f"; load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}" if load else "")
+            + (" (quick run)" if doc.get("quick") else "") + ".", "",
+            "| section | measure | value | unit | target | ok? | ratio |",
+            "|---|---|---|---|---|---|---|"]
+    keep = set(sections) if sections else None
+    for r in doc["rows"]:
+        if keep is not None and r["section"] not in keep:
+            continue
+        ok = {True: "yes", False: "**no**", None: ""}[r.get("ok")]
+        tgt = ""
+        if r.get("target") is not None:
+            tgt = ("≥ " if r.get("better") == "higher" else "≤ ") + _fmt(r["target"])
+        ratio = f"{r['ratio']:.3g}× {r['ratio_to']}" if r.get("ratio") is not None else ""
+        head.append(f"| {r['section']} | {r['name']} | {_fmt(r.get('value'))} | "
+                    f"{r.get('unit', '')} | {tgt} | {ok} | {ratio} |")
+    return "\n".join(head) + "\n"

@@ -225,9 +225,11 @@ SKIP_EXPONENT = 40.0
 
 
 @njit(cache=True, error_model="numpy")
-def _fill_slot(s, CH, Q, slot):
+def _fill_slot(s, CH, Q, slot, with_df=True):
     """Normalised basis terms at s into Q[slot]: key s, phi_i, chi_i = dPsi_i / sum Psi and
     sum chi over the index range [i0, i1) of terms not skipped (stored in the slot too).
+    ``with_df=False`` skips chi (the slot then serves f only: the RK4 stage slots 0-2, whose
+    df is never used); phi is computed the same way either way.
 
     Centres are sorted ascending, so the terms that matter form a contiguous run around the
     nearest centre: find it by bisection and grow the run while the exponent stays within
@@ -271,14 +273,19 @@ def _fill_slot(s, CH, Q, slot):
         p = math.exp(-a) if a <= SKIP_EXPONENT else 0.0
         sp += p
         Q[slot, 1 + i] = p
-        Q[slot, 1 + N + i] = -2.0 * CH[1, i] * d * p
+        if with_df:
+            Q[slot, 1 + N + i] = -2.0 * CH[1, i] * d * p
     inv = 1.0 / sp
     sx = 0.0
-    for i in range(i0, i1):
-        Q[slot, 1 + i] *= inv
-        c = Q[slot, 1 + N + i] * inv
-        Q[slot, 1 + N + i] = c
-        sx += c
+    if with_df:
+        for i in range(i0, i1):
+            Q[slot, 1 + i] *= inv
+            c = Q[slot, 1 + N + i] * inv
+            Q[slot, 1 + N + i] = c
+            sx += c
+    else:
+        for i in range(i0, i1):
+            Q[slot, 1 + i] *= inv
     Q[slot, 1 + 2 * N] = sx
     Q[slot, 2 + 2 * N] = i0
     Q[slot, 3 + 2 * N] = i1
@@ -299,6 +306,18 @@ def _basis1(s, W, j, CH, Q, slot):
         f += Q[slot, 1 + i] * w
         dfa += Q[slot, 1 + N + i] * w
     return f, dfa - f * Q[slot, 1 + 2 * N]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _basis1_f(s, W, j, CH, Q, slot):
+    """f(s) only, for DOF j, from a slot filled without df (the RK4 stage slots 0-2)."""
+    if Q[slot, 0] != s:
+        _fill_slot(s, CH, Q, slot, False)
+    N = CH.shape[1]
+    f = 0.0
+    for i in range(int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])):
+        f += Q[slot, 1 + i] * W[j, i]
+    return f
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -336,17 +355,17 @@ def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
             h = 0.5 * dt
             y2 = y + h * k1y
             s2 = s + h * k1s
-            f2, _ = _basis1(s2, W, j, CH, Q, 0)
+            f2 = _basis1_f(s2, W, j, CH, Q, 0)
             e = (ya[j] - st - y2) if coupled else 0.0
             k2v, k2y, k2r, k2s = _cp_rhs1(v + h * k1v, y2, rho + h * k1r, s2, f2, g, e, P)
             y3 = y + h * k2y
             s3 = s + h * k2s
-            f3, _ = _basis1(s3, W, j, CH, Q, 1)
+            f3 = _basis1_f(s3, W, j, CH, Q, 1)
             e = (ya[j] - st - y3) if coupled else 0.0
             k3v, k3y, k3r, k3s = _cp_rhs1(v + h * k2v, y3, rho + h * k2r, s3, f3, g, e, P)
             y4 = y + dt * k3y
             s4 = s + dt * k3s
-            f4, _ = _basis1(s4, W, j, CH, Q, 2)
+            f4 = _basis1_f(s4, W, j, CH, Q, 2)
             e = (ya[j] - st - y4) if coupled else 0.0
             k4v, k4y, k4r, k4s = _cp_rhs1(v + dt * k3v, y4, rho + dt * k3r, s4, f4, g, e, P)
             c = dt / 6.0
@@ -368,17 +387,17 @@ def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
             h = 0.5 * dt
             y2 = y + h * k1y
             x2 = x + h * k1x
-            f2, _ = _basis1(x2, W, j, CH, Q, 0)
+            f2 = _basis1_f(x2, W, j, CH, Q, 0)
             e = (ya[j] - st - y2) if coupled else 0.0
             k2z, k2y, k2x = _dmp_rhs1(z + h * k1z, y2, x2, f2, g, amp, e, P)
             y3 = y + h * k2y
             x3 = x + h * k2x
-            f3, _ = _basis1(x3, W, j, CH, Q, 1)
+            f3 = _basis1_f(x3, W, j, CH, Q, 1)
             e = (ya[j] - st - y3) if coupled else 0.0
             k3z, k3y, k3x = _dmp_rhs1(z + h * k2z, y3, x3, f3, g, amp, e, P)
             y4 = y + dt * k3y
             x4 = x + dt * k3x
-            f4, _ = _basis1(x4, W, j, CH, Q, 2)
+            f4 = _basis1_f(x4, W, j, CH, Q, 2)
             e = (ya[j] - st - y4) if coupled else 0.0
             k4z, k4y, k4x = _dmp_rhs1(z + dt * k3z, y4, x4, f4, g, amp, e, P)
             c = dt / 6.0

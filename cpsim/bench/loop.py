@@ -1,0 +1,232 @@
+"""Benchmark: the closed loop of ``Simulation.run`` against the physics floor, and its memory.
+
+A tick of the closed loop is everything the runner does each control period on the 30-DOF
+humanoid: sensing, the perturbations' schedule, the policy step with coupling, the
+computed-torque controller (Pinocchio RNEA), the actuator map, ``mj_step`` and the log.
+
+The floor is measured on the same scene in the same run: a second ``Simulation`` of the same
+scenario replays the closed loop's actuator commands, calling ``pin.rnea`` once and
+``mj_step`` once per tick and switching the perturbations on the same ticks. It therefore
+follows the *same trajectory* (bit for bit, checked: the ``floor replay max |dq|`` row), so the
+physics pays for the same contacts and constraints and the ratio measures only the overhead of
+the loop. The two are interleaved, repeat by repeat, so machine load affects them alike.
+
+Rows, per scenario (``reach``: no perturbation; ``hold``: weld perturbation with coupling):
+µs per tick of the loop and of the floor, their ratio (target <= 1.3), the real-time factor
+(target >= 40 at 1 kHz), the same loop on the reference (pure-numpy glue) path, and the peak
+resident memory of a fresh process that runs a 10 s scenario and writes its log (target 300 MB).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+SECTION = "loop"
+#: Targets of issue 8: loop / floor ratio, real-time factor at 1 kHz, peak RSS [MB].
+RATIO_TARGET = 1.3
+RTF_TARGET = 40.0
+RSS_TARGET_MB = 300.0
+
+
+def _row(name: str, value: float | None, unit: str, target: float | None = None,
+         better: str = "lower", ratio_to: str | None = None, note: str = "") -> dict[str, Any]:
+    r: dict[str, Any] = {"section": SECTION, "name": name,
+                         "value": None if value is None else float(value), "unit": unit}
+    if target is not None:
+        r["target"] = float(target)
+        r["better"] = better
+    if ratio_to:
+        r["ratio_to"] = ratio_to
+    if note:
+        r["note"] = note
+    return r
+
+
+def _scenario(name: str, duration_s: float):
+    from cpsim.scenario import load_scenario
+
+    return load_scenario(name, {"run.duration_s": duration_s})
+
+
+def closed_loop_us(scenario: Any, reference: bool = False) -> tuple[float, Any, Any]:
+    """µs per tick of ``Simulation.run`` (excluding set-up and metrics), the result, the sim."""
+    from cpsim.runner import Simulation
+
+    sim = Simulation(scenario)
+    sim.prepare()
+    if reference:
+        sim.use_kernels = False
+    t0 = time.perf_counter()
+    res = sim.run()
+    wall = time.perf_counter() - t0
+    return wall / len(res.log["t"]) * 1e6, res, sim
+
+
+def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
+    """µs per tick of ``pin.rnea`` + ``mj_step`` replaying ``result``'s commands on a fresh
+    simulation of the same scenario, and the largest |q - logged q| seen (0 when exact)."""
+    from cpsim.runner import Simulation
+
+    sim = Simulation(scenario)
+    m, d = sim.model, sim.data
+    pm, pdata = sim.robot.pin_model, sim.robot.pin_model.createData()
+    tau = result.log["tau"]
+    n = tau.shape[0]
+    ctrl = np.ascontiguousarray(tau[:, sim.act_joint] / sim.act_gear)
+    q_log = result.log["q"]
+    starts, stops, _ = sim._schedule(sim.n_ticks)  # the runner's own schedule
+    events: dict[int, list] = {}
+    for k in sorted(k for k in set(starts) | set(stops) if k < n):  # stops first, as the runner
+        events[k] = [kd.stop for kd in stops.get(k, ())] + [kd.start for kd in starts.get(k, ())]
+    qa, va = sim.robot.qpos_adr, sim.robot.dof_adr
+    q = d.qpos[int(qa[0]):int(qa[0]) + len(qa)]  # views; the db joints are contiguous
+    qd = d.qvel[int(va[0]):int(va[0]) + len(va)]
+    a0 = np.zeros(len(va))
+    dctrl = d.ctrl
+    n_sub = sim.n_sub
+    step, rnea = mujoco.mj_step, pin.rnea
+    # Tight loops between the ticks with events (which run first, as in the runner); the
+    # state is compared with the loop's log at each boundary and at the last tick.
+    bounds = sorted({0, n - 1, *events})
+    dev = 0.0
+    t0 = time.perf_counter()
+    for a, b in zip(bounds, bounds[1:] + [n], strict=True):
+        for fn in events.get(a, ()):
+            fn(sim)
+        if a == n - 1 or a in events:
+            dev = max(dev, float(np.abs(q - q_log[a]).max()))
+        for k in range(a, b):
+            rnea(pm, pdata, q, qd, a0)
+            dctrl[:] = ctrl[k]
+            for _ in range(n_sub):
+                step(m, d)
+    wall = time.perf_counter() - t0
+    return wall / n * 1e6, dev
+
+
+# VmHWM, not ru_maxrss: on Linux a child's ru_maxrss starts from the RSS of the process it was
+# forked from (the benchmark itself, a few hundred MB), whereas VmHWM belongs to its own image.
+_RSS_SNIPPET = """
+import json, sys, tempfile, os
+def hwm_kb():
+    with open("/proc/self/status") as f:
+        return int(next(l for l in f if l.startswith("VmHWM")).split()[1])
+from cpsim.runner import run, save_log
+from cpsim.scenario import load_scenario
+sc = load_scenario(sys.argv[1], {"run.duration_s": float(sys.argv[2])})
+base = hwm_kb()
+r = run(sc)
+with tempfile.TemporaryDirectory() as d:
+    save_log(r, os.path.join(d, "log.npz"))
+    size = os.path.getsize(os.path.join(d, "log.npz"))
+peak = hwm_kb()
+nbytes = sum(v.nbytes for v in r.log.values())
+print(json.dumps({"base_kb": base, "peak_kb": peak, "log_bytes": nbytes, "npz_bytes": size,
+                  "ticks": len(r.log["t"])}))
+"""
+
+
+def peak_rss(scenario: str = "hold", duration_s: float = 10.0) -> dict[str, float]:
+    """Peak RSS [kB] of a fresh interpreter that runs ``scenario`` for ``duration_s`` and
+    saves its log, with the peak after imports and the log size (Linux: /proc VmHWM)."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = subprocess.run([sys.executable, "-c", _RSS_SNIPPET, scenario, str(duration_s)],
+                         env=env, check=True, capture_output=True, text=True, timeout=600)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+_FIRST_RUN_SNIPPET = """
+import time
+t0 = time.perf_counter()
+from cpsim.runner import run
+from cpsim.scenario import load_scenario
+t1 = time.perf_counter()
+run(load_scenario("hold", {"run.duration_s": 1.5}))
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
+def first_run_s(cache_dir: str) -> tuple[float, float]:
+    """(import s, first 1.5 s hold run s) in a fresh interpreter with NUMBA_CACHE_DIR."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir,
+               PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = subprocess.run([sys.executable, "-c", _FIRST_RUN_SNIPPET], env=env, check=True,
+                         capture_output=True, text=True, timeout=900)
+    a, b = out.stdout.strip().splitlines()[-1].split()
+    return float(a), float(b)
+
+
+def run(quick: bool) -> list[dict[str, Any]]:
+    """Measure and return benchmark rows (see cpsim.bench)."""
+    duration, repeats = (1.5, 2) if quick else (10.0, 7)
+    rows: list[dict[str, Any]] = []
+    for name in ("reach", "hold"):
+        sc = _scenario(name, duration)
+        closed_loop_us(sc)  # warm-up: numba caches, first-call costs
+        res: dict[str, list[float]] = {"loop": [], "floor": [], "ref": []}
+        dev = 0.0
+        result = sim = None
+        for i in range(repeats):
+            us, result, sim = closed_loop_us(sc)
+            res["loop"].append(us)
+            f_us, f_dev = floor_us(sc, result)
+            res["floor"].append(f_us)
+            dev = max(dev, f_dev)
+            if i < max(repeats // 2, 1):
+                res["ref"].append(closed_loop_us(sc, reference=True)[0])
+        loop, floor = float(np.median(res["loop"])), float(np.median(res["floor"]))
+        ref = float(np.median(res["ref"]))
+        dt = sim.dt
+        extra = (f"{len(sim.kinds)} perturbation(s), coupling {'on' if sim.coupling else 'off'}, "
+                 f"{sim.policy.kind} {sim.policy.integrator}, {len(sim.driven)} driven DOF")
+        rows += [
+            _row(f"{name} floor rnea+mj_step", floor, "us",
+                 note="replay of the loop's commands on the same scene: same trajectory"),
+            _row(f"{name} closed loop", loop, "us", note=f"Simulation.run per tick; {extra}"),
+            _row(f"{name} loop / floor", loop / floor, "x", RATIO_TARGET,
+                 note=f"median of {repeats} interleaved runs of {duration:g} s"),
+            _row(f"{name} real-time factor", dt / (loop * 1e-6), "x", RTF_TARGET, "higher",
+                 note=f"control at {1 / dt:.0f} Hz"),
+            _row(f"{name} closed loop, reference path", ref, "us", ratio_to=f"{name} closed loop",
+                 note="use_kernels=False: the numpy glue the fused kernels replace"),
+            _row(f"{name} floor replay max |dq|", dev, "rad",
+                 note="0: the floor followed the loop's trajectory exactly"),
+        ]
+    try:
+        import tempfile
+
+        if quick:
+            raise OSError("skipped in a quick run (compiling every kernel takes ~8 s)")
+        with tempfile.TemporaryDirectory() as cache:
+            cold = first_run_s(cache)
+            warm = first_run_s(cache)
+        rows.append(_row("first run, cold numba cache", cold[1], "s",
+                         note=f"fresh process, 1.5 s hold incl. set-up; every kernel compiled "
+                              f"(policy, controller, tick); import {cold[0]:.1f} s"))
+        rows.append(_row("first run, warm numba cache", warm[1], "s",
+                         note=f"same with the cache files present; import {warm[0]:.1f} s"))
+    except (subprocess.SubprocessError, OSError, ValueError) as exc:
+        rows.append(_row("first run, cold numba cache", None, "s", note=f"failed: {exc}"[:200]))
+    try:
+        mem = peak_rss("hold", 10.0)
+        rows.append(_row("peak RSS, hold 10 s with its log", mem["peak_kb"] / 1024, "MB",
+                         RSS_TARGET_MB,
+                         note=f"fresh process; {mem['base_kb'] / 1024:.0f} MB after imports, "
+                              f"log {mem['log_bytes'] / 2**20:.1f} MB in memory, "
+                              f"{mem['npz_bytes'] / 2**20:.1f} MB as npz, {mem['ticks']} ticks"))
+    except (subprocess.SubprocessError, OSError, ValueError, KeyError) as exc:
+        rows.append(_row("peak RSS, hold 10 s with its log", None, "MB", RSS_TARGET_MB,
+                         note=f"failed: {exc}"[:200]))
+    return rows
