@@ -23,6 +23,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from typing import Any
 
@@ -204,21 +205,22 @@ def run(quick: bool) -> list[dict[str, Any]]:
             _row(f"{name} floor replay max |dq|", dev, "rad",
                  note="0: the floor followed the loop's trajectory exactly"),
         ]
-    try:
-        import tempfile
-
-        if quick:
-            raise OSError("skipped in a quick run (compiling every kernel takes ~8 s)")
-        with tempfile.TemporaryDirectory() as cache:
-            cold = first_run_s(cache)
-            warm = first_run_s(cache)
-        rows.append(_row("first run, cold numba cache", cold[1], "s",
-                         note=f"fresh process, 1.5 s hold incl. set-up; every kernel compiled "
-                              f"(policy, controller, tick); import {cold[0]:.1f} s"))
-        rows.append(_row("first run, warm numba cache", warm[1], "s",
-                         note=f"same with the cache files present; import {warm[0]:.1f} s"))
-    except (subprocess.SubprocessError, OSError, ValueError) as exc:
-        rows.append(_row("first run, cold numba cache", None, "s", note=f"failed: {exc}"[:200]))
+    if quick:
+        rows.append(_row("first run, cold numba cache", None, "s",
+                         note="skipped in a quick run (compiling every kernel takes ~8 s)"))
+    else:
+        try:
+            with tempfile.TemporaryDirectory() as cache:
+                cold = first_run_s(cache)
+                warm = first_run_s(cache)
+            rows.append(_row("first run, cold numba cache", cold[1], "s",
+                             note=f"fresh process, 1.5 s hold incl. set-up; every kernel compiled "
+                                  f"(policy, controller, tick); import {cold[0]:.1f} s"))
+            rows.append(_row("first run, warm numba cache", warm[1], "s",
+                             note=f"same with the cache files present; import {warm[0]:.1f} s"))
+        except (subprocess.SubprocessError, OSError, ValueError) as exc:
+            rows.append(_row("first run, cold numba cache", None, "s",
+                             note=f"failed: {exc}"[:200]))
     try:
         mem = peak_rss("hold", 10.0)
         rows.append(_row("peak RSS, hold 10 s with its log", mem["peak_kb"] / 1024, "MB",
