@@ -136,8 +136,6 @@ class VisionAddon(Addon):
         self.w, self.h = v["width"], v["height"]
         self.f_px = {e: camera_at(m, d, self.cam[e], self.w, self.h).f_px for e in CAMERAS}
 
-        if v["demo"] == "human":
-            self._human_policy(sim)
         self.start_xyz = self._ball_start(sim)
         self.end_xyz = self.start_xyz
         if v["move_at_s"] is not None:
@@ -187,23 +185,6 @@ class VisionAddon(Addon):
         self._area = np.zeros(2, dtype=np.int32)
         self.frames: list[tuple[float, np.ndarray | None, np.ndarray, bool]] = []
         self.renderer = EyeRenderer(m, self.w, self.h)
-
-    def _human_policy(self, sim: Simulation) -> None:
-        """Replace the policy by one fitted to a human-like demo of the reaching experiment."""
-        from cpsim.policy import fit
-        from cpsim.reaching.dataset import demo_for_target
-
-        v, pt = self.table, self.scenario.policy
-        if list(sim.driven) != list(constants.REACH_JOINTS):
-            raise ScenarioError(f"{self.scenario.source}: vision.demo: got 'human'; allowed: "
-                                f"only with policy.joints = {list(constants.REACH_JOINTS)}")
-        t, y, _ = demo_for_target(tuple(v["demo_target_cm"]), v["demo_rep"], sim.seed)
-        pol = fit(t, y, n_basis=pt["n_basis"], method=pt["method"], kind=pt["kind"])
-        pol.time_scale = pol.time_scale * pt["time_scale"]
-        pol.alpha_py = sim.policy.alpha_py
-        pol.alpha_pr = sim.policy.alpha_pr
-        pol.reset(start=sim.posture[sim.driven_idx], goal=sim.goal)
-        sim.policy = pol
 
     def _reachable(self, sim: Simulation, xyz: np.ndarray, key: str) -> np.ndarray:
         try:

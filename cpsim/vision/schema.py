@@ -49,13 +49,6 @@ VISION: dict[str, Field] = {
                           "is reported lost.", min=0.0, exclusive_min=True),
     "goal_update_m": Field("float", 0.003, "m", "The goal is recomputed (IK) when the estimate "
                            "moves more than this.", min=0.0),
-    "demo": Field("str", "policy", doc="Policy of the reach: \"policy\" uses the [policy] "
-                  "table as it is; \"human\" fits it (with [policy] kind, n_basis, method) to "
-                  "a human-like demonstration of the reaching experiment "
-                  "(cpsim.reaching.dataset.demo_for_target).", choices=("policy", "human")),
-    "demo_target_cm": Field("floats", [0.0, 0.0], "cm", "Grid target (h, v) of the human-like "
-                            "demonstration.", length=2, min=-40, max=40),
-    "demo_rep": Field("int", 0, doc="Repetition of the human-like demonstration.", min=0),
     "gaze": Field("bool", True, doc="Turn the eyes and neck to keep the ball centred."),
     "move_at_s": Field("float", None, "s", "When the ball starts to move (default: never)."),
     "move_to_m": Field("floats", None, "m", "Where the ball moves to, world frame.", length=3),
