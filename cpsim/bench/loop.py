@@ -19,6 +19,7 @@ resident memory of a fresh process that runs a 10 s scenario and writes its log 
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -31,6 +32,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from cpsim.bench.report import make_row
+
 SECTION = "loop"
 #: Targets of issue 8: loop / floor ratio, real-time factor at 1 kHz, peak RSS [MB].
 RATIO_TARGET = 1.3
@@ -38,18 +41,7 @@ RTF_TARGET = 40.0
 RSS_TARGET_MB = 300.0
 
 
-def _row(name: str, value: float | None, unit: str, target: float | None = None,
-         better: str = "lower", ratio_to: str | None = None, note: str = "") -> dict[str, Any]:
-    r: dict[str, Any] = {"section": SECTION, "name": name,
-                         "value": None if value is None else float(value), "unit": unit}
-    if target is not None:
-        r["target"] = float(target)
-        r["better"] = better
-    if ratio_to:
-        r["ratio_to"] = ratio_to
-    if note:
-        r["note"] = note
-    return r
+_row = functools.partial(make_row, SECTION)
 
 
 def _scenario(name: str, duration_s: float):

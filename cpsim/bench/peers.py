@@ -11,12 +11,14 @@ by each peer. Timings are medians over repeats.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from cpsim.bench.report import make_row
 from cpsim.policy import fit
 from cpsim.policy.demo import bench_demo, min_jerk
 
@@ -28,18 +30,7 @@ DT = 1e-3
 N_BASIS = 25
 
 
-def _row(name: str, value: float | None, unit: str, target: float | None = None,
-         better: str = "lower", ratio_to: str | None = None, note: str = "") -> dict[str, Any]:
-    r: dict[str, Any] = {"section": SECTION, "name": name,
-                         "value": None if value is None else float(value), "unit": unit}
-    if target is not None:
-        r["target"] = float(target)
-        r["better"] = better
-    if ratio_to:
-        r["ratio_to"] = ratio_to
-    if note:
-        r["note"] = note
-    return r
+_row = functools.partial(make_row, SECTION)
 
 
 def _median_s(fn: Callable[[], Any], repeats: int) -> float:

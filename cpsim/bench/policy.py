@@ -10,6 +10,7 @@ each as a ratio to our row of the same run. Timings are medians over repeats.
 
 from __future__ import annotations
 
+import functools
 import os
 import subprocess
 import sys
@@ -19,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from cpsim.bench.report import make_row
 from cpsim.policy import fit
 from cpsim.policy.demo import bench_demo
 
@@ -30,17 +32,7 @@ FIT_TARGET_MS = 2.0
 DT = 1e-3
 
 
-def _row(name: str, value: float, unit: str, target: float | None = None,
-         better: str = "lower", ratio_to: str | None = None, note: str = "") -> dict[str, Any]:
-    r: dict[str, Any] = {"section": SECTION, "name": name, "value": float(value), "unit": unit}
-    if target is not None:
-        r["target"] = float(target)
-        r["better"] = better
-    if ratio_to:
-        r["ratio_to"] = ratio_to
-    if note:
-        r["note"] = note
-    return r
+_row = functools.partial(make_row, SECTION)
 
 
 def repro_error(t: np.ndarray, y: np.ndarray, y_hat: np.ndarray) -> float:

@@ -9,11 +9,13 @@ physical replay and the figures' share is still measured.
 
 from __future__ import annotations
 
+import functools
 import statistics
 import tempfile
 import time
 from typing import Any
 
+from cpsim.bench.report import make_row
 from cpsim.reaching.dataset import make_dataset
 from cpsim.reaching.experiment import Config, fit_all
 
@@ -22,15 +24,7 @@ SECTION = "reaching"
 REPRODUCE_TARGET_S = 120.0
 
 
-def _row(name: str, value: float, unit: str, target: float | None = None,
-         better: str = "lower", note: str = "") -> dict[str, Any]:
-    r: dict[str, Any] = {"section": SECTION, "name": name, "value": float(value), "unit": unit}
-    if target is not None:
-        r["target"] = float(target)
-        r["better"] = better
-    if note:
-        r["note"] = note
-    return r
+_row = functools.partial(make_row, SECTION)
 
 
 def run(quick: bool = False) -> list[dict[str, Any]]:

@@ -19,6 +19,22 @@ from typing import Any
 PACKAGES = ("numpy", "mujoco", "pin", "numba", "scipy", "movement-primitives", "pydmps")
 
 
+def make_row(section: str, name: str, value: float | None, unit: str,
+             target: float | None = None, better: str = "lower", ratio_to: str | None = None,
+             note: str = "") -> dict[str, Any]:
+    """One benchmark row (format in ``cpsim.bench``'s docstring); optional keys only if set."""
+    r: dict[str, Any] = {"section": section, "name": name,
+                         "value": None if value is None else float(value), "unit": unit}
+    if target is not None:
+        r["target"] = float(target)
+        r["better"] = better
+    if ratio_to:
+        r["ratio_to"] = ratio_to
+    if note:
+        r["note"] = note
+    return r
+
+
 def _cpu_model() -> str:
     """The CPU's model name (Linux /proc/cpuinfo), else platform.processor()."""
     try:
