@@ -7,6 +7,8 @@ state buffer for online use (see :mod:`cpsim.policy.kernels`). Subclasses (``cp2
 
 from __future__ import annotations
 
+import abc
+
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -69,7 +71,7 @@ def positive(x: Any, name: str, allow_zero: bool = False) -> float:
 
 
 @dataclass(eq=False)
-class Policy:
+class Policy(abc.ABC):
     """A learned movement policy (one goal per DOF). Use :func:`cpsim.policy.fit` to make one.
 
     Parameters are absolute joint angles (``start``, ``goal``: (n_dof,) [rad]); ``weights`` is
@@ -209,8 +211,9 @@ class Policy:
     # subclasses: fill self._P and the goal-dependent rows
     _kind_code: ClassVar[int] = 0
 
-    def _pack(self) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _pack(self) -> None:
+        """Fill the kind's parameter vector ``self._P``."""
 
     def _set_goal_rows(self, S: np.ndarray, start: np.ndarray, goal: np.ndarray) -> None:
         S[K.R_START] = start
@@ -306,9 +309,9 @@ class Policy:
            n_steps, m, *out)
         return Rollout(np.arange(n_steps + 1) * dt, *out)
 
-    def analytic_phase(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    @abc.abstractmethod
+    def analytic_phase(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unperturbed (r, s) at times t [s], each (T,) (same for every DOF)."""
-        raise NotImplementedError
 
     # ------------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
