@@ -8,7 +8,6 @@ state buffer for online use (see :mod:`cpsim.policy.kernels`). Subclasses (``cp2
 from __future__ import annotations
 
 import abc
-
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
