@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -145,9 +144,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cpsim.demo_io import read_demo
-    from cpsim.policy import fit
-
     from cpsim.errors import InputError
+    from cpsim.policy import fit
 
     t, y, joints = read_demo(args.demo)
     try:

@@ -222,7 +222,6 @@ def load_robot(
     qpos_adr = mj_model.jnt_qposadr[jids_a].astype(int)
     dof_adr = mj_model.jnt_dofadr[jids_a].astype(int)
 
-    nominal_damping = mj_model.dof_damping[dof_adr].copy()
     changed = False
     if mass_scale != 1.0:
         bodies = _robot_bodies(mj_model)

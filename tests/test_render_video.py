@@ -8,8 +8,9 @@ import pytest
 from cpsim.errors import RenderError
 from cpsim.render.filmstrip import FRAME_H, FRAME_W, GAP_PX, key_times, write_filmstrip
 from cpsim.render.frames import FrameRenderer
-from cpsim.render.video import GAP_PX as VGAP, check_video_options, render_video
 from cpsim.render.synthetic import synthetic_result
+from cpsim.render.video import GAP_PX as VGAP
+from cpsim.render.video import check_video_options, render_video
 
 iio = pytest.importorskip("imageio.v3")
 W, H = 160, 120

@@ -238,8 +238,8 @@ class Policy(abc.ABC):
         self._set_goal_rows(self._S, st, gl)
         self._refresh()
 
-    def _init_phase(self, S: np.ndarray) -> None:
-        pass
+    def _init_phase(self, S: np.ndarray) -> None:  # noqa: B027 - optional hook, no-op default
+        """Set the phase rows of a fresh state (kinds whose phase does not start at 0)."""
 
     def set_goal(self, goal: Any) -> None:
         """Change the goal mid-movement (absolute, (n_dof,) [rad]). The normalised phase

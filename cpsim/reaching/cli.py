@@ -42,9 +42,8 @@ def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
     dataset seeds (seed + 1, ...), to show how much depends on the draw. Returns the report
     dict. ``progress``: callable(str) for messages (default: silent).
     """
-    from cpsim.reaching.experiment import seed_robustness
     from cpsim.reaching.dataset import load_dataset, make_dataset, save_dataset
-    from cpsim.reaching.experiment import Config, run_experiment
+    from cpsim.reaching.experiment import Config, run_experiment, seed_robustness
     from cpsim.reaching.figures import all_figures
     from cpsim.reaching.report import build_report, write_report
 

@@ -199,8 +199,10 @@ def neighbour_ratios(ds: Dataset, pred: np.ndarray, corr: np.ndarray,
     return {
         "prediction_error_vertical_over_horizontal": pr,
         "correlation_vertical_over_horizontal": cr,
-        "sources_with_vertical_better_prediction": int(sum(a < b for a, b in zip(pv, ph))),
-        "sources_with_vertical_higher_correlation": int(sum(a > b for a, b in zip(cv, ch))),
+        "sources_with_vertical_better_prediction":
+            int(sum(a < b for a, b in zip(pv, ph, strict=True))),
+        "sources_with_vertical_higher_correlation":
+            int(sum(a > b for a, b in zip(cv, ch, strict=True))),
         "n_sources": len(rows),
         "agrees_with_paper": {"prediction_error": pr < 1.0, "correlation": cr > 1.0},
         "per_source": rows,

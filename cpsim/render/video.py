@@ -21,8 +21,14 @@ import numpy as np
 
 from cpsim.errors import RenderError
 from cpsim.render.cameras import parse_camera
-from cpsim.render.frames import (FAST, FrameRenderer, RenderSettings, check_size, frame_ticks,
-                                 resolve_settings)
+from cpsim.render.frames import (
+    FAST,
+    FrameRenderer,
+    RenderSettings,
+    check_size,
+    frame_ticks,
+    resolve_settings,
+)
 
 #: Frame rate limits [frames/s] and playback speed limits (0.5 = half speed).
 FPS_RANGE = (1.0, 120.0)

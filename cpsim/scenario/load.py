@@ -14,11 +14,11 @@ from typing import Any
 
 from cpsim.errors import ScenarioError
 from cpsim.scenario.schema import (
+    EXTRA_TABLES,
     METRIC_DIRECTIONS,
     PERTURBATION_COMMON,
     PERTURBATION_KINDS,
     REQUIRED,
-    EXTRA_TABLES,
     TABLES,
     Field,
 )

@@ -163,7 +163,8 @@ def write_figure(rows: Sequence[dict[str, Any]], spec: SweepSpec, path: str | Pa
 
 def text_summary(rows: Sequence[dict[str, Any]], spec: SweepSpec,
                  summary: SummarySpec | None = None) -> str:
-    """A few lines: counts by status, the metric's range, its mean per split value, the worst run."""
+    """A few lines: counts by status, the metric's range, its mean per split value and the
+    worst run."""
     s = summary or spec.summary
     n = len(rows)
     by = {st: sum(r.get("status") == st for r in rows) for st in ("ok", "diverged", "error")}

@@ -69,7 +69,6 @@ class Tracker:
 
         missed: cameras that did not see the ball in this frame (for the loss report).
         """
-        dt = 0.0 if self.last_frame_s is None else t - self.last_frame_s
         self.last_frame_s = t
         if z is None:
             self._missed.update(missed)
