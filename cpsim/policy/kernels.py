@@ -408,19 +408,17 @@ def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _outputs1(kind, S, W, CH, Q, P, ya, coupled, j):
+def _outputs_tail(kind, S, P, ya, coupled, j, f, df):
     g = S[R_G, j]
     st = S[R_START, j]
     y = S[R_Y, j]
     e = (ya[j] - st - y) if coupled else 0.0
     if kind == 0:
         v, rho, s = S[R_V, j], S[R_RHO, j], S[R_S, j]
-        f, df = _basis1(s, W, j, CH, Q, 3)
         dv, dy, drho, ds = _cp_rhs1(v, y, rho, s, f, g, e, P)
         ydd = P[1] * (df * ds * v + (f + 1.0) * dv)
     else:
         z, x = S[R_V, j], S[R_RHO, j]
-        f, df = _basis1(x, W, j, CH, Q, 3)
         dz, dy, dx = _dmp_rhs1(z, y, x, f, g, S[R_AMP, j], e, P)
         ydd = P[0] * dz
     S[R_F, j] = f
@@ -430,25 +428,209 @@ def _outputs1(kind, S, W, CH, Q, P, ya, coupled, j):
     S[R_OYDD, j] = ydd
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _outputs1(kind, S, W, CH, Q, P, ya, coupled, j):
+    s = S[R_S, j] if kind == 0 else S[R_RHO, j]
+    f, df = _basis1(s, W, j, CH, Q, 3)
+    _outputs_tail(kind, S, P, ya, coupled, j, f, df)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _all_equal(x):
+    """True when every entry of x equals x[0] (the DOFs share a phase: always, uncoupled)."""
+    v = x[0]
+    for j in range(1, x.shape[0]):
+        if x[j] != v:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _basis_f_all(ph, W, CH, Q, slot, out):
+    """f at phase ph[j] for every DOF j into out (an RK4 stage slot, f only). A shared phase
+    fills the slot once and leaves a plain dot product per DOF."""
+    n = ph.shape[0]
+    if n == 0:
+        return
+    if _all_equal(ph):
+        s = ph[0]
+        if Q[slot, 0] != s:
+            _fill_slot(s, CH, Q, slot, False)
+        N = CH.shape[1]
+        i0, i1 = int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])
+        # basis-outer, DOF-inner: the DOFs' sums are independent (each in the order of
+        # _basis1_f, i ascending from 0.0)
+        for j in range(n):
+            out[j] = 0.0
+        for i in range(i0, i1):
+            p = Q[slot, 1 + i]
+            for j in range(n):
+                out[j] += p * W[j, i]
+    else:
+        for j in range(n):
+            out[j] = _basis1_f(ph[j], W, j, CH, Q, slot)
+
+
+#: Rows of the stage-major scratch buffer: stage derivative k (4), the RK4 sum (4),
+#: stage phase and stage f. dmp uses the first 3 of each group.
+_T_K, _T_ACC, _T_PH, _T_F, _T_ROWS = 0, 4, 8, 9, 10
+
+
+@njit(cache=True, error_model="numpy")
+def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method):
+    """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
+    same order per DOF, as :func:`_step1`)."""
+    n = S.shape[1]
+    if method == EULER:
+        for j in range(n):
+            v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
+            e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
+            kv, ky, kr, ks = _cp_rhs1(v, y, rho, s, S[R_F, j], S[R_G, j], e, P)
+            S[R_V, j] = v + dt * kv
+            S[R_Y, j] = y + dt * ky
+            S[R_RHO, j] = rho + dt * kr
+            S[R_S, j] = s + dt * ks
+        return
+    T = np.empty((_T_ROWS, n))
+    for j in range(n):
+        v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
+        e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
+        kv, ky, kr, ks = _cp_rhs1(v, y, rho, s, S[R_F, j], S[R_G, j], e, P)
+        T[0, j] = kv
+        T[1, j] = ky
+        T[2, j] = kr
+        T[3, j] = ks
+        T[4, j] = kv
+        T[5, j] = ky
+        T[6, j] = kr
+        T[7, j] = ks
+    h = 0.5 * dt
+    for m in range(3):
+        c = h if m < 2 else dt
+        wgt = 2.0 if m < 2 else 1.0
+        for j in range(n):
+            T[_T_PH, j] = S[R_S, j] + c * T[3, j]
+        _basis_f_all(T[_T_PH], W, CH, Q, m, T[_T_F])
+        for j in range(n):
+            y2 = S[R_Y, j] + c * T[1, j]
+            e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
+            kv, ky, kr, ks = _cp_rhs1(S[R_V, j] + c * T[0, j], y2, S[R_RHO, j] + c * T[2, j],
+                                      T[_T_PH, j], T[_T_F, j], S[R_G, j], e, P)
+            T[0, j] = kv
+            T[1, j] = ky
+            T[2, j] = kr
+            T[3, j] = ks
+            T[4, j] = T[4, j] + wgt * kv
+            T[5, j] = T[5, j] + wgt * ky
+            T[6, j] = T[6, j] + wgt * kr
+            T[7, j] = T[7, j] + wgt * ks
+    c6 = dt / 6.0
+    for j in range(n):
+        S[R_V, j] += c6 * T[4, j]
+        S[R_Y, j] += c6 * T[5, j]
+        S[R_RHO, j] += c6 * T[6, j]
+        S[R_S, j] += c6 * T[7, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method):
+    """dmp step, stage-major (see :func:`_step_cp_all`)."""
+    n = S.shape[1]
+    if method == EULER:
+        for j in range(n):
+            z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
+            e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
+            kz, ky, kx = _dmp_rhs1(z, y, x, S[R_F, j], S[R_G, j], S[R_AMP, j], e, P)
+            S[R_V, j] = z + dt * kz
+            S[R_Y, j] = y + dt * ky
+            S[R_RHO, j] = x + dt * kx
+        return
+    T = np.empty((_T_ROWS, n))
+    for j in range(n):
+        z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
+        e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
+        kz, ky, kx = _dmp_rhs1(z, y, x, S[R_F, j], S[R_G, j], S[R_AMP, j], e, P)
+        T[0, j] = kz
+        T[1, j] = ky
+        T[2, j] = kx
+        T[4, j] = kz
+        T[5, j] = ky
+        T[6, j] = kx
+    h = 0.5 * dt
+    for m in range(3):
+        c = h if m < 2 else dt
+        wgt = 2.0 if m < 2 else 1.0
+        for j in range(n):
+            T[_T_PH, j] = S[R_RHO, j] + c * T[2, j]
+        _basis_f_all(T[_T_PH], W, CH, Q, m, T[_T_F])
+        for j in range(n):
+            y2 = S[R_Y, j] + c * T[1, j]
+            e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
+            kz, ky, kx = _dmp_rhs1(S[R_V, j] + c * T[0, j], y2, T[_T_PH, j], T[_T_F, j],
+                                   S[R_G, j], S[R_AMP, j], e, P)
+            T[0, j] = kz
+            T[1, j] = ky
+            T[2, j] = kx
+            T[4, j] = T[4, j] + wgt * kz
+            T[5, j] = T[5, j] + wgt * ky
+            T[6, j] = T[6, j] + wgt * kx
+    c6 = dt / 6.0
+    for j in range(n):
+        S[R_V, j] += c6 * T[4, j]
+        S[R_Y, j] += c6 * T[5, j]
+        S[R_RHO, j] += c6 * T[6, j]
+
+
 @njit(cache=True, error_model="numpy")
 def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
-    """Evaluate f, df at the current phase and the output rows, in place (after a reset)."""
-    for j in range(S.shape[1]):
-        _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset).
+
+    A phase shared by every DOF fills slot 3 once; the DOFs' sums then run basis-outer,
+    DOF-inner (each in the order of :func:`_basis1`, so the values are the same)."""
+    n = S.shape[1]
+    if n == 0:
+        return
+    r = R_S if kind == 0 else R_RHO
+    if not _all_equal(S[r]):
+        for j in range(n):
+            _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+        return
+    s = S[r, 0]
+    if Q[3, 0] != s:
+        _fill_slot(s, CH, Q, 3)
+    N = CH.shape[1]
+    i0, i1 = int(Q[3, 2 + 2 * N]), int(Q[3, 3 + 2 * N])
+    sx = Q[3, 1 + 2 * N]
+    for j in range(n):
+        S[R_F, j] = 0.0
+        S[R_DF, j] = 0.0
+    for i in range(i0, i1):
+        p = Q[3, 1 + i]
+        c = Q[3, 1 + N + i]
+        for j in range(n):
+            w = W[j, i]
+            S[R_F, j] += p * w
+            S[R_DF, j] += c * w
+    for j in range(n):
+        _outputs_tail(kind, S, P, ya, coupled, j, S[R_F, j], S[R_DF, j] - S[R_F, j] * sx)
 
 
 @njit(cache=True, error_model="numpy")
 def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     """Advance the packed state S by dt in place and write the outputs (see module docstring).
 
+    Stage-major: each integrator stage is one loop over the DOFs, so the DOFs' dependency
+    chains overlap; per DOF the arithmetic is that of :func:`_step1` (bit for bit).
     Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf."""
     if coupled:
         for j in range(S.shape[1]):
             if not math.isfinite(ya[j]):
                 return 1
-    for j in range(S.shape[1]):
-        _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j)
-        _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+    if kind == 0:
+        _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method)
+    else:
+        _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method)
+    outputs_numba(kind, S, W, CH, Q, P, ya, coupled)
     return 0
 
 
