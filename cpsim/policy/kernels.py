@@ -35,7 +35,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 #: Integrator codes passed to the kernels.
 EULER, RK4 = 0, 1
@@ -224,17 +226,43 @@ def new_cache(n_basis: int) -> np.ndarray:
 SKIP_EXPONENT = 40.0
 
 
-@njit(cache=True, error_model="numpy")
-def _fill_slot(s, CH, Q, slot, with_df=True):
-    """Normalised basis terms at s into Q[slot]: key s, phi_i, chi_i = dPsi_i / sum Psi and
-    sum chi over the index range [i0, i1) of terms not skipped (stored in the slot too).
-    ``with_df=False`` skips chi (the slot then serves f only: the RK4 stage slots 0-2, whose
-    df is never used); phi is computed the same way either way.
+@intrinsic
+def _i64_as_f64(typingctx, i):
+    """The bits of an int64 read as a float64 (to build 2^n without a call)."""
+    sig = types.float64(types.int64)
 
-    Centres are sorted ascending, so the terms that matter form a contiguous run around the
-    nearest centre: find it by bisection and grow the run while the exponent stays within
-    SKIP_EXPONENT of the smallest one (the widths vary smoothly, so the exponent only grows
-    outwards)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+_LOG2E = 1.4426950408889634
+#: ln 2 split in two (Cody and Waite): n * _LN2_HI is exact for |n| < 2^11.
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _exp_neg(a):
+    """exp(-a) for 0 <= a <= SKIP_EXPONENT (a little below 0 is fine too), within about one
+    ulp of ``math.exp`` (it differs from it in the last bit for some arguments). Plain
+    arithmetic and no call, so loops of it vectorise: ``math.exp`` calls libm per element.
+    Cody-Waite reduction to |r| <= ln2 / 2, the Taylor series of e^r to r^13 (truncation
+    below 4e-18 relative) and the power of two from its bits."""
+    x = -a
+    nf = np.floor(x * _LOG2E + 0.5)
+    r = (x - nf * _LN2_HI) - nf * _LN2_LO
+    p = 1.0 + r * (1.0 + r * (1.0 / 2 + r * (1.0 / 6 + r * (1.0 / 24 + r * (
+        1.0 / 120 + r * (1.0 / 720 + r * (1.0 / 5040 + r * (1.0 / 40320 + r * (
+            1.0 / 362880 + r * (1.0 / 3628800 + r * (1.0 / 39916800 + r * (
+                1.0 / 479001600 + r * (1.0 / 6227020800)))))))))))))
+    return p * _i64_as_f64((np.int64(nf) + 1023) << 52)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _basis_range(s, CH):
+    """(i0, i1, amin): the index range [i0, i1) of the basis terms at s that are not skipped
+    and the smallest exponent (see :func:`_fill_slot`)."""
     N = CH.shape[1]
     lo, hi = 0, N - 1
     while hi - lo > 1:
@@ -266,6 +294,22 @@ def _fill_slot(s, CH, Q, slot, with_df=True):
         if CH[1, i1] * d * d - amin > SKIP_EXPONENT:
             break
         i1 += 1
+    return i0, i1, amin
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_slot(s, CH, Q, slot, with_df=True):
+    """Normalised basis terms at s into Q[slot]: key s, phi_i, chi_i = dPsi_i / sum Psi and
+    sum chi over the index range [i0, i1) of terms not skipped (stored in the slot too).
+    ``with_df=False`` skips chi (the slot then serves f only: the RK4 stage slots 0-2, whose
+    df is never used); phi is computed the same way either way.
+
+    Centres are sorted ascending, so the terms that matter form a contiguous run around the
+    nearest centre: find it by bisection and grow the run while the exponent stays within
+    SKIP_EXPONENT of the smallest one (the widths vary smoothly, so the exponent only grows
+    outwards)."""
+    N = CH.shape[1]
+    i0, i1, amin = _basis_range(s, CH)
     sp = 0.0
     for i in range(i0, i1):
         d = s - CH[0, i]
@@ -446,9 +490,65 @@ def _all_equal(x):
 
 
 @njit(cache=True, error_model="numpy")
-def _basis_f_all(ph, W, CH, Q, slot, out):
+def _basis_dofs(ph, W, CH, B, with_df, F, DF):
+    """f (and df if with_df) at its own phase ph[j] for every DOF j, into F (and DF).
+
+    The terms are those of :func:`_fill_slot` and :func:`_basis1` (same range, same sums in
+    the same order), but the exponentials of all DOFs go through one long loop of
+    :func:`_exp_neg`, which vectorises. B: scratch of at least n (N + 2) floats (allocated here
+    if shorter): the exponents, then each DOF's range."""
+    n = ph.shape[0]
+    N = CH.shape[1]
+    if B.shape[0] < n * (N + 2):
+        B = np.empty(n * (N + 2))
+    o0, o1 = n * N, n * N + n
+    k = 0
+    for j in range(n):
+        s = ph[j]
+        i0, i1, amin = _basis_range(s, CH)
+        B[o0 + j] = i0
+        B[o1 + j] = i1
+        for i in range(i0, i1):
+            d = s - CH[0, i]
+            B[k] = CH[1, i] * d * d - amin
+            k += 1
+    for m in range(k):
+        a = B[m]
+        B[m] = _exp_neg(a) if a <= SKIP_EXPONENT else 0.0
+    k = 0
+    for j in range(n):
+        s = ph[j]
+        i0, i1 = int(B[o0 + j]), int(B[o1 + j])
+        sp = 0.0
+        for i in range(i1 - i0):
+            sp += B[k + i]
+        inv = 1.0 / sp
+        f = 0.0
+        if with_df:
+            dfa = 0.0
+            sx = 0.0
+            for i in range(i0, i1):
+                p = B[k + i - i0]
+                d = s - CH[0, i]
+                c = (-2.0 * CH[1, i] * d * p) * inv
+                sx += c
+                w = W[j, i]
+                f += (p * inv) * w
+                dfa += c * w
+            F[j] = f
+            DF[j] = dfa - f * sx
+        else:
+            for i in range(i0, i1):
+                f += (B[k + i - i0] * inv) * W[j, i]
+            F[j] = f
+        k += i1 - i0
+
+
+@njit(cache=True, error_model="numpy")
+def _basis_f_all(ph, W, CH, Q, slot, B, out):
     """f at phase ph[j] for every DOF j into out (an RK4 stage slot, f only). A shared phase
-    fills the slot once and leaves a plain dot product per DOF."""
+    fills the slot once and leaves a plain dot product per DOF; distinct phases go through
+    :func:`_basis_dofs`."""
     n = ph.shape[0]
     if n == 0:
         return
@@ -467,8 +567,7 @@ def _basis_f_all(ph, W, CH, Q, slot, out):
             for j in range(n):
                 out[j] += p * W[j, i]
     else:
-        for j in range(n):
-            out[j] = _basis1_f(ph[j], W, j, CH, Q, slot)
+        _basis_dofs(ph, W, CH, B, False, out, out)
 
 
 #: Rows of the stage-major scratch buffer: stage derivative k (4), the RK4 sum (4),
@@ -477,9 +576,10 @@ _T_K, _T_ACC, _T_PH, _T_F, _T_ROWS = 0, 4, 8, 9, 10
 
 
 @njit(cache=True, error_model="numpy")
-def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method):
+def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
-    same order per DOF, as :func:`_step1`)."""
+    same order per DOF, as :func:`_step1`). T: (_T_ROWS, n) scratch (RK4); B: see
+    :func:`_basis_dofs`."""
     n = S.shape[1]
     if method == EULER:
         for j in range(n):
@@ -491,7 +591,6 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method):
             S[R_RHO, j] = rho + dt * kr
             S[R_S, j] = s + dt * ks
         return
-    T = np.empty((_T_ROWS, n))
     for j in range(n):
         v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
         e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
@@ -510,7 +609,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method):
         wgt = 2.0 if m < 2 else 1.0
         for j in range(n):
             T[_T_PH, j] = S[R_S, j] + c * T[3, j]
-        _basis_f_all(T[_T_PH], W, CH, Q, m, T[_T_F])
+        _basis_f_all(T[_T_PH], W, CH, Q, m, B, T[_T_F])
         for j in range(n):
             y2 = S[R_Y, j] + c * T[1, j]
             e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
@@ -533,7 +632,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method):
 
 
 @njit(cache=True, error_model="numpy")
-def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method):
+def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """dmp step, stage-major (see :func:`_step_cp_all`)."""
     n = S.shape[1]
     if method == EULER:
@@ -545,7 +644,6 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method):
             S[R_Y, j] = y + dt * ky
             S[R_RHO, j] = x + dt * kx
         return
-    T = np.empty((_T_ROWS, n))
     for j in range(n):
         z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
         e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
@@ -562,7 +660,7 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method):
         wgt = 2.0 if m < 2 else 1.0
         for j in range(n):
             T[_T_PH, j] = S[R_RHO, j] + c * T[2, j]
-        _basis_f_all(T[_T_PH], W, CH, Q, m, T[_T_F])
+        _basis_f_all(T[_T_PH], W, CH, Q, m, B, T[_T_F])
         for j in range(n):
             y2 = S[R_Y, j] + c * T[1, j]
             e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
@@ -582,18 +680,18 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method):
 
 
 @njit(cache=True, error_model="numpy")
-def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
-    """Evaluate f, df at the current phase and the output rows, in place (after a reset).
-
-    A phase shared by every DOF fills slot 3 once; the DOFs' sums then run basis-outer,
-    DOF-inner (each in the order of :func:`_basis1`, so the values are the same)."""
+def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
+    """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the DOFs'
+    sums then run basis-outer, DOF-inner (each in the order of :func:`_basis1`, so the values
+    are the same); distinct phases go through :func:`_basis_dofs`."""
     n = S.shape[1]
     if n == 0:
         return
     r = R_S if kind == 0 else R_RHO
     if not _all_equal(S[r]):
+        _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
         for j in range(n):
-            _outputs1(kind, S, W, CH, Q, P, ya, coupled, j)
+            _outputs_tail(kind, S, P, ya, coupled, j, S[R_F, j], S[R_DF, j])
         return
     s = S[r, 0]
     if Q[3, 0] != s:
@@ -616,21 +714,41 @@ def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
 
 
 @njit(cache=True, error_model="numpy")
+def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset)."""
+    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(0))
+
+
+@njit(cache=True, error_model="numpy")
 def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     """Advance the packed state S by dt in place and write the outputs (see module docstring).
 
     Stage-major: each integrator stage is one loop over the DOFs, so the DOFs' dependency
-    chains overlap; per DOF the arithmetic is that of :func:`_step1` (bit for bit).
+    chains overlap. DOFs that share a phase (uncoupled) share one fill of the basis terms;
+    otherwise the exponentials of all DOFs run in one vectorised loop (:func:`_basis_dofs`).
     Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf."""
+    n = S.shape[1]
     if coupled:
-        for j in range(S.shape[1]):
+        for j in range(n):
             if not math.isfinite(ya[j]):
                 return 1
-    if kind == 0:
-        _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method)
+    # one scratch allocation: the RK4 rows, and the basis scratch unless every stage will
+    # share one phase (uncoupled, and the phase rows equal across DOFs)
+    nt = _T_ROWS * n if method == RK4 else 0
+    shared = not coupled and n > 0 and _all_equal(S[R_RHO]) and (kind != 0 or _all_equal(S[R_S]))
+    nb = 0 if shared else n * (CH.shape[1] + 2)
+    if nt + nb == 0:  # an uncoupled Euler step of DOFs sharing their phase: no scratch
+        T = Q[:0]
+        B = Q[0, :0]
     else:
-        _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method)
-    outputs_numba(kind, S, W, CH, Q, P, ya, coupled)
+        buf = np.empty(nt + nb)
+        T = buf[:nt].reshape((_T_ROWS, nt // _T_ROWS))
+        B = buf[nt:]
+    if kind == 0:
+        _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B)
+    else:
+        _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B)
+    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B)
     return 0
 
 
