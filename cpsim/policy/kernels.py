@@ -575,7 +575,7 @@ def _basis_f_all(ph, W, CH, Q, slot, B, out):
 _T_K, _T_ACC, _T_PH, _T_F, _T_ROWS = 0, 4, 8, 9, 10
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
     same order per DOF, as :func:`_step1`). T: (_T_ROWS, n) scratch (RK4); B: see
@@ -631,7 +631,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_S, j] += c6 * T[7, j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """dmp step, stage-major (see :func:`_step_cp_all`)."""
     n = S.shape[1]
@@ -679,7 +679,7 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_RHO, j] += c6 * T[6, j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
     """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the DOFs'
     sums then run basis-outer, DOF-inner (each in the order of :func:`_basis1`, so the values
@@ -716,7 +716,17 @@ def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
 @njit(cache=True, error_model="numpy")
 def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
     """Evaluate f, df at the current phase and the output rows, in place (after a reset)."""
-    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(0))
+    B = np.empty(0)
+    if kind == 0:
+        if coupled:
+            _outputs_all(0, S, W, CH, Q, P, ya, 1, B)
+        else:
+            _outputs_all(0, S, W, CH, Q, P, ya, 0, B)
+    else:
+        if coupled:
+            _outputs_all(1, S, W, CH, Q, P, ya, 1, B)
+        else:
+            _outputs_all(1, S, W, CH, Q, P, ya, 0, B)
 
 
 @njit(cache=True, error_model="numpy")
@@ -744,11 +754,22 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
         buf = np.empty(nt + nb)
         T = buf[:nt].reshape((_T_ROWS, nt // _T_ROWS))
         B = buf[nt:]
+    # kind and coupled as literals in each branch: the inlined loops are compiled for that
+    # case alone (with them as run-time values the DOF loops run several times slower)
     if kind == 0:
-        _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B)
+        if coupled:
+            _step_cp_all(S, W, CH, Q, P, dt, ya, 1, method, T, B)
+            _outputs_all(0, S, W, CH, Q, P, ya, 1, B)
+        else:
+            _step_cp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
+            _outputs_all(0, S, W, CH, Q, P, ya, 0, B)
     else:
-        _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B)
-    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B)
+        if coupled:
+            _step_dmp_all(S, W, CH, Q, P, dt, ya, 1, method, T, B)
+            _outputs_all(1, S, W, CH, Q, P, ya, 1, B)
+        else:
+            _step_dmp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
+            _outputs_all(1, S, W, CH, Q, P, ya, 0, B)
     return 0
 
 
