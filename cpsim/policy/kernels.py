@@ -242,20 +242,43 @@ _LOG2E = 1.4426950408889634
 _LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
 
 
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """a * b + c rounded once (llvm.fma: the same result wherever it is compiled)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _exp_neg(a):
-    """exp(-a) for 0 <= a <= SKIP_EXPONENT (a little below 0 is fine too), within about one
-    ulp of ``math.exp`` (it differs from it in the last bit for some arguments). Plain
-    arithmetic and no call, so loops of it vectorise: ``math.exp`` calls libm per element.
+    """exp(-a) for 0 <= a <= SKIP_EXPONENT (a little below 0 is fine too), within one ulp of
+    ``math.exp`` (it differs from it in the last bit for some arguments). Plain arithmetic
+    and no call, so loops of it vectorise: ``math.exp`` calls libm per element.
     Cody-Waite reduction to |r| <= ln2 / 2, the Taylor series of e^r to r^13 (truncation
-    below 4e-18 relative) and the power of two from its bits."""
+    below 4e-18 relative) by Horner with fused multiply-adds, and 2^n from its bits."""
     x = -a
     nf = np.floor(x * _LOG2E + 0.5)
     r = (x - nf * _LN2_HI) - nf * _LN2_LO
-    p = 1.0 + r * (1.0 + r * (1.0 / 2 + r * (1.0 / 6 + r * (1.0 / 24 + r * (
-        1.0 / 120 + r * (1.0 / 720 + r * (1.0 / 5040 + r * (1.0 / 40320 + r * (
-            1.0 / 362880 + r * (1.0 / 3628800 + r * (1.0 / 39916800 + r * (
-                1.0 / 479001600 + r * (1.0 / 6227020800)))))))))))))
+    p = 1.0 / 6227020800.0
+    p = _fma(p, r, 1.0 / 479001600.0)
+    p = _fma(p, r, 1.0 / 39916800.0)
+    p = _fma(p, r, 1.0 / 3628800.0)
+    p = _fma(p, r, 1.0 / 362880.0)
+    p = _fma(p, r, 1.0 / 40320.0)
+    p = _fma(p, r, 1.0 / 5040.0)
+    p = _fma(p, r, 1.0 / 720.0)
+    p = _fma(p, r, 1.0 / 120.0)
+    p = _fma(p, r, 1.0 / 24.0)
+    p = _fma(p, r, 1.0 / 6.0)
+    p = _fma(p, r, 0.5)
+    p = _fma(p, r, 1.0)
+    p = _fma(p, r, 1.0)
     return p * _i64_as_f64((np.int64(nf) + 1023) << 52)
 
 
