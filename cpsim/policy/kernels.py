@@ -636,8 +636,16 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         for j in range(n):
             y2 = S[R_Y, j] + c * T[1, j]
             e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
-            kv, ky, kr, ks = _cp_rhs1(S[R_V, j] + c * T[0, j], y2, S[R_RHO, j] + c * T[2, j],
-                                      T[_T_PH, j], T[_T_F, j], S[R_G, j], e, P)
+            kv, ky, kr, ks = _cp_rhs1(
+                S[R_V, j] + c * T[0, j],
+                y2,
+                S[R_RHO, j] + c * T[2, j],
+                T[_T_PH, j],
+                T[_T_F, j],
+                S[R_G, j],
+                e,
+                P,
+            )
             T[0, j] = kv
             T[1, j] = ky
             T[2, j] = kr
@@ -687,8 +695,9 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         for j in range(n):
             y2 = S[R_Y, j] + c * T[1, j]
             e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
-            kz, ky, kx = _dmp_rhs1(S[R_V, j] + c * T[0, j], y2, T[_T_PH, j], T[_T_F, j],
-                                   S[R_G, j], S[R_AMP, j], e, P)
+            kz, ky, kx = _dmp_rhs1(
+                S[R_V, j] + c * T[0, j], y2, T[_T_PH, j], T[_T_F, j], S[R_G, j], S[R_AMP, j], e, P
+            )
             T[0, j] = kz
             T[1, j] = ky
             T[2, j] = kx
