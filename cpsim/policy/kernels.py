@@ -747,18 +747,11 @@ def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
 
 @njit(cache=True, error_model="numpy")
 def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
-    """Evaluate f, df at the current phase and the output rows, in place (after a reset)."""
-    B = np.empty(0)
-    if kind == 0:
-        if coupled:
-            _outputs_all(0, S, W, CH, Q, P, ya, 1, B)
-        else:
-            _outputs_all(0, S, W, CH, Q, P, ya, 0, B)
-    else:
-        if coupled:
-            _outputs_all(1, S, W, CH, Q, P, ya, 1, B)
-        else:
-            _outputs_all(1, S, W, CH, Q, P, ya, 0, B)
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset).
+
+    kind and coupled stay run-time values here (one compiled copy: this runs once per reset,
+    not per step); the values are those of the specialised copies in :func:`step_numba`."""
+    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(0))
 
 
 @njit(cache=True, error_model="numpy")
@@ -786,22 +779,20 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
         buf = np.empty(nt + nb)
         T = buf[:nt].reshape((_T_ROWS, nt // _T_ROWS))
         B = buf[nt:]
-    # kind and coupled as literals in each branch: the inlined loops are compiled for that
-    # case alone (with them as run-time values the DOF loops run several times slower)
-    if kind == 0:
-        if coupled:
+    # coupled as a literal in each branch: the inlined loops are compiled for that case
+    # alone (as a run-time value it makes the DOF loops several times slower)
+    if coupled:
+        if kind == 0:
             _step_cp_all(S, W, CH, Q, P, dt, ya, 1, method, T, B)
-            _outputs_all(0, S, W, CH, Q, P, ya, 1, B)
         else:
-            _step_cp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
-            _outputs_all(0, S, W, CH, Q, P, ya, 0, B)
-    else:
-        if coupled:
             _step_dmp_all(S, W, CH, Q, P, dt, ya, 1, method, T, B)
-            _outputs_all(1, S, W, CH, Q, P, ya, 1, B)
+        _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
+    else:
+        if kind == 0:
+            _step_cp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
         else:
             _step_dmp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
-            _outputs_all(1, S, W, CH, Q, P, ya, 0, B)
+        _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
     return 0
 
 
