@@ -23,170 +23,28 @@ from typing import Any
 import mujoco
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
 from cpsim import constants, perturbations
 from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import InputError
-from cpsim.policy import kernels as _pk
+from cpsim.policy_setup import build_policy, resolve_goal
 from cpsim.robot import Robot, load_robot
 from cpsim.scenario.load import PHYSICS_DT_S
 from cpsim.scenario.types import Scenario
-from cpsim.policy_setup import build_policy, resolve_goal
+from cpsim.tick_kernels import (
+    N_I,
+    RW_GEAR,
+    RW_GOAL,
+    RW_STRENGTH,
+    tick_act,
+    tick_plan,
+    tick_sense,
+    tick_sense_plan,
+)
 
 #: A run is marked diverged when a joint speed exceeds this [rad/s] or a value is not finite.
 DIVERGED_SPEED = 1e3
-
-# --------------------------------------------------------------------------- fused tick kernels
-# The per-tick glue of the loop (log rows, divergence check, policy step, reference acceleration,
-# damping, clipping, actuator weakness, the actuator map) in three compiled calls instead of
-# some thirty numpy calls. They do the same floating-point operations in the same order as the
-# reference path (``Simulation.use_kernels = False``), so both give bit-identical logs (tested).
-# No ``nogil``: releasing and taking back the GIL costs more than these calls do.
-# All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
-# block per log key, so that every log array is a contiguous view and nothing is copied at the
-# end; entry (k, i) of a block at offset o and width w is L[o + k w + i]. ``I`` holds the block
-# offsets (I_Q ... I_END), the position in I of the actuated joint indices (I_ACT), then the
-# driven joint indices, then the actuated joint indices.
-I_Q, I_QD, I_Y, I_YD, I_YDD, I_R, I_S, I_FED, I_GOAL, I_TAU, I_SAT, I_CON, I_MOC, I_END, \
-    I_ACT = range(15)
-N_I = 15
-#: Rows of the runner's work buffer ``RW`` (n_joints wide): actuator strength, goal, gear.
-RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
-
-
-@njit(cache=True, inline="always")
-def _sense(L, k, qpos, qvel, I, nd, limit):
-    """Log q, q_dot and fed = q[driven] at row k; 1 when q_dot is not finite or too fast."""
-    nj = qpos.shape[0]
-    oq, oqd, of = I[I_Q] + k * nj, I[I_QD] + k * nj, I[I_FED] + k * nd
-    bad = 0
-    for i in range(nj):
-        L[oq + i] = qpos[i]
-        v = qvel[i]
-        L[oqd + i] = v
-        if not abs(v) < limit:  # NaN fails too
-            bad = 1
-    if bad:
-        return 1
-    for j in range(nd):
-        L[of + j] = qpos[I[N_I + j]]
-    return 0
-
-
-@njit(cache=True, inline="always")
-def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
-    """Step the policy from the fed row of L (k > 0), log plan, phase and goal, and write the
-    controller's desired vectors and reference acceleration into CB. 1 when fed is not finite."""
-    kd = k * nd
-    of = I[I_FED] + kd
-    if k > 0:
-        if _pk.step_numba(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
-            return 1
-    oy, oyd, oydd = I[I_Y] + kd, I[I_YD] + kd, I[I_YDD] + kd
-    o_r, o_s, og = I[I_R] + kd, I[I_S] + kd, I[I_GOAL] + kd
-    for j in range(nd):
-        y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
-        L[oy + j] = y
-        L[oyd + j] = yd
-        L[oydd + j] = ydd
-        if kind == 0:
-            L[o_r + j] = S[_pk.R_RHO, j]
-            L[o_s + j] = S[_pk.R_S, j]
-        else:
-            x = S[_pk.R_RHO, j]
-            L[o_r + j] = 1.0 - x
-            L[o_s + j] = x
-        L[og + j] = RW[RW_GOAL, j]
-        i = I[N_I + j]
-        CB[_ctl.R_Y, i] = y
-        CB[_ctl.R_YD, i] = yd
-        CB[_ctl.R_YDD, i] = ydd
-    nj = CB.shape[1]
-    oq, oqd = I[I_Q] + k * nj, I[I_QD] + k * nj
-    for i in range(nj):
-        CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
-                           + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
-                           + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
-    return 0
-
-
-@njit(cache=True)
-def _tick_sense(L, k, qpos, qvel, I, nd, limit):
-    """Sensing only (ticks with hooks in Python between sensing and the policy)."""
-    return _sense(L, k, qpos, qvel, I, nd, limit)
-
-
-@njit(cache=True)
-def _tick_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
-    """Policy and reference acceleration only (after Python hooks); see :func:`_plan`."""
-    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW)
-
-
-@njit(cache=True)
-def _tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW, qpos,
-                     qvel, limit):
-    """Sensing, policy and reference acceleration in one call: 1 diverged, 2 fed not finite."""
-    if _sense(L, k, qpos, qvel, I, nd, limit):
-        return 1
-    if _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
-        return 2
-    return 0
-
-
-@njit(cache=True)
-def _tick_act(L, k, I, CB, sat, tau_raw, RW, ctrl, mocap):
-    """Damping, clipping (as ``ComputedTorqueController.compute``), weakness, the log of tau,
-    saturation and mocap positions, and ctrl = tau[act_joint] / gear."""
-    nj = tau_raw.shape[0]
-    oqd, ot, osat = I[I_QD] + k * nj, I[I_TAU] + k * nj, I[I_SAT] + k * nj
-    for i in range(nj):
-        t = tau_raw[i] + CB[_ctl.R_DAMP, i] * L[oqd + i]
-        tau_raw[i] = t
-        lim = CB[_ctl.R_LIM, i]
-        if t > lim:
-            t = lim
-            sat[i] = True
-        elif t < -lim:
-            t = -lim
-            sat[i] = True
-        else:
-            sat[i] = False
-        CB[_ctl.R_TAU, i] = t
-        L[ot + i] = t * RW[RW_STRENGTH, i]
-        L[osat + i] = 1.0 if sat[i] else 0.0
-    a0 = I[I_ACT]
-    for c in range(ctrl.shape[0]):
-        ctrl[c] = L[ot + I[a0 + c]] / RW[RW_GEAR, c]
-    om = I[I_MOC] + k * 3 * mocap.shape[0]
-    for b in range(mocap.shape[0]):
-        for x in range(3):
-            L[om + 3 * b + x] = mocap[b, x]
-
-
-
-def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
-    """Make the on-disk numba cache of ``dispatchers`` stale when any of ``modules`` changes.
-
-    Numba keys a cached function on its own file only, but the tick kernels compile in the
-    policy step (cpsim.policy.kernels) and the controller's row layout (cpsim.controller):
-    without this an edit there would leave a stale compiled copy in use. The index stamp is a
-    private attribute of numba's cache; if it moves, caching still works, with that caveat.
-    """
-    import os
-
-    try:
-        stamp = tuple((os.stat(m.__file__).st_mtime, os.stat(m.__file__).st_size)
-                      for m in modules)
-        for disp in dispatchers:
-            disp._cache._cache_file._source_stamp = stamp
-    except (AttributeError, OSError, TypeError):  # pragma: no cover - numba internals moved
-        pass
-
-
-_tie_cache_to_sources((_tick_sense, _tick_plan, _tick_sense_plan, _tick_act),
-                      (sys.modules[__name__], _pk, _ctl))
 
 class Addon:
     """A part of a run beside the policy and the perturbations (e.g. vision that sets goals).
@@ -460,7 +318,7 @@ class Simulation:
         nmoc, nu = m.nmocap, m.nu
         widths = (nj, nj, nd, nd, nd, nd, nd, nd, nd, nj, nj, 1, 3 * nmoc)
         offs = n * np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)  # I_Q ... I_END
-        I = np.concatenate([offs, [N_I + nd], self.driven_idx, self.act_joint]).astype(np.int64)
+        idx = np.concatenate([offs, [N_I + nd], self.driven_idx, self.act_joint]).astype(np.int64)
         L = np.zeros(int(offs[-1]))
         col = {name: L[offs[i]:offs[i + 1]].reshape(n, widths[i]) for i, name in enumerate(
             ("q", "qd", "plan_y", "plan_yd", "plan_ydd", "phase_r", "phase_s", "fed_y", "goal",
@@ -476,13 +334,14 @@ class Simulation:
         CB, sat, a = ctrl._buf, ctrl._sat, ctrl._buf[_ctl.R_A]
         pm, pdata = ctrl._model, ctrl._data
         kind, S, W, CH, Q, P = pol._args
-        method, coupled, dt, limit = pol._m, int(bool(self.coupling)), float(self.dt), DIVERGED_SPEED
+        method, coupled = pol._m, int(bool(self.coupling))
+        dt, limit = float(self.dt), DIVERGED_SPEED
         hook_ticks = set(starts) | set(stops)
         addons = self.addons
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, plan, act = _tick_sense_plan, _tick_sense, _tick_plan, _tick_act
+        sense_plan, sense, plan, act = tick_sense_plan, tick_sense, tick_plan, tick_act
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at = None
@@ -491,7 +350,7 @@ class Simulation:
         split = bool(addons) or self.sensor is not None
         for k in range(n):
             if split or k in hook_ticks:
-                if sense(L, k, qpos, qvel, I, nd, limit):
+                if sense(L, k, qpos, qvel, idx, nd, limit):
                     diverged_at = k
                     break
                 self.last_fed = fed_log[k - 1] if k > 0 else self.last_fed
@@ -508,11 +367,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None
-                if plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW):
+                if plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
                     raise InputError(f"y_actual must be finite; got {fed} (the state was not "
                                      "advanced)")
             else:
-                r = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, I, nd, CB, RW,
+                r = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW,
                                qpos, qvel, limit)
                 if r:
                     if r == 1:
@@ -520,7 +379,7 @@ class Simulation:
                         break
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
                                      "was not advanced)")
-            act(L, k, I, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
+            act(L, k, idx, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
             if n_sub == 1:
                 step(m, d)
             else:

@@ -1,0 +1,163 @@
+"""The closed loop's per-tick glue, compiled: used by ``cpsim.runner.Simulation``.
+
+The per-tick glue of the loop (log rows, divergence check, policy step, reference acceleration,
+damping, clipping, actuator weakness, the actuator map) runs in three compiled calls instead of
+some thirty numpy calls. They do the same floating-point operations in the same order as the
+runner's reference path (``Simulation.use_kernels = False``), so both give bit-identical logs
+(tests/test_bench_loop.py). No ``nogil``: releasing and taking back the GIL costs more than
+these calls do.
+
+All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
+block per log key, so that every log array is a contiguous view and nothing is copied at the
+end; entry (k, i) of a block at offset o and width w is L[o + k w + i]. ``idx`` holds the block
+offsets (I_Q ... I_END), the position in idx of the actuated joint indices (I_ACT), then the
+driven joint indices, then the actuated joint indices.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from numba import njit
+
+from cpsim import controller as _ctl
+from cpsim.policy import kernels as _pk
+
+I_Q, I_QD, I_Y, I_YD, I_YDD, I_R, I_S, I_FED, I_GOAL, I_TAU, I_SAT, I_CON, I_MOC, I_END, \
+    I_ACT = range(15)
+N_I = 15
+#: Rows of the runner's work buffer ``RW`` (n_joints wide): actuator strength, goal, gear.
+RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
+
+
+@njit(cache=True, inline="always")
+def _sense(L, k, qpos, qvel, idx, nd, limit):
+    """Log q, q_dot and fed = q[driven] at row k; 1 when q_dot is not finite or too fast."""
+    nj = qpos.shape[0]
+    oq, oqd, of = idx[I_Q] + k * nj, idx[I_QD] + k * nj, idx[I_FED] + k * nd
+    bad = 0
+    for i in range(nj):
+        L[oq + i] = qpos[i]
+        v = qvel[i]
+        L[oqd + i] = v
+        if not abs(v) < limit:  # NaN fails too
+            bad = 1
+    if bad:
+        return 1
+    for j in range(nd):
+        L[of + j] = qpos[idx[N_I + j]]
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
+    """Step the policy from the fed row of L (k > 0), log plan, phase and goal, and write the
+    controller's desired vectors and reference acceleration into CB. 1 when fed is not finite."""
+    kd = k * nd
+    of = idx[I_FED] + kd
+    if k > 0:
+        if _pk.step_numba(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
+            return 1
+    oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
+    o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
+    for j in range(nd):
+        y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
+        L[oy + j] = y
+        L[oyd + j] = yd
+        L[oydd + j] = ydd
+        if kind == 0:
+            L[o_r + j] = S[_pk.R_RHO, j]
+            L[o_s + j] = S[_pk.R_S, j]
+        else:
+            x = S[_pk.R_RHO, j]
+            L[o_r + j] = 1.0 - x
+            L[o_s + j] = x
+        L[og + j] = RW[RW_GOAL, j]
+        i = idx[N_I + j]
+        CB[_ctl.R_Y, i] = y
+        CB[_ctl.R_YD, i] = yd
+        CB[_ctl.R_YDD, i] = ydd
+    nj = CB.shape[1]
+    oq, oqd = idx[I_Q] + k * nj, idx[I_QD] + k * nj
+    for i in range(nj):
+        CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
+                           + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
+                           + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
+    return 0
+
+
+@njit(cache=True)
+def tick_sense(L, k, qpos, qvel, idx, nd, limit):
+    """Sensing only (ticks with hooks in Python between sensing and the policy)."""
+    return _sense(L, k, qpos, qvel, idx, nd, limit)
+
+
+@njit(cache=True)
+def tick_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
+    """Policy and reference acceleration only (after Python hooks); see :func:`_plan`."""
+    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW)
+
+
+@njit(cache=True)
+def tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, qpos,
+                     qvel, limit):
+    """Sensing, policy and reference acceleration in one call: 1 diverged, 2 fed not finite."""
+    if _sense(L, k, qpos, qvel, idx, nd, limit):
+        return 1
+    if _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
+        return 2
+    return 0
+
+
+@njit(cache=True)
+def tick_act(L, k, idx, CB, sat, tau_raw, RW, ctrl, mocap):
+    """Damping, clipping (as ``ComputedTorqueController.compute``), weakness, the log of tau,
+    saturation and mocap positions, and ctrl = tau[act_joint] / gear."""
+    nj = tau_raw.shape[0]
+    oqd, ot, osat = idx[I_QD] + k * nj, idx[I_TAU] + k * nj, idx[I_SAT] + k * nj
+    for i in range(nj):
+        t = tau_raw[i] + CB[_ctl.R_DAMP, i] * L[oqd + i]
+        tau_raw[i] = t
+        lim = CB[_ctl.R_LIM, i]
+        if t > lim:
+            t = lim
+            sat[i] = True
+        elif t < -lim:
+            t = -lim
+            sat[i] = True
+        else:
+            sat[i] = False
+        CB[_ctl.R_TAU, i] = t
+        L[ot + i] = t * RW[RW_STRENGTH, i]
+        L[osat + i] = 1.0 if sat[i] else 0.0
+    a0 = idx[I_ACT]
+    for c in range(ctrl.shape[0]):
+        ctrl[c] = L[ot + idx[a0 + c]] / RW[RW_GEAR, c]
+    om = idx[I_MOC] + k * 3 * mocap.shape[0]
+    for b in range(mocap.shape[0]):
+        for x in range(3):
+            L[om + 3 * b + x] = mocap[b, x]
+
+
+
+def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
+    """Make the on-disk numba cache of ``dispatchers`` stale when any of ``modules`` changes.
+
+    Numba keys a cached function on its own file only, but the tick kernels compile in the
+    policy step (cpsim.policy.kernels) and the controller's row layout (cpsim.controller):
+    without this an edit there would leave a stale compiled copy in use. The index stamp is a
+    private attribute of numba's cache; if it moves, caching still works, with that caveat.
+    """
+    import os
+
+    try:
+        stamp = tuple((os.stat(m.__file__).st_mtime, os.stat(m.__file__).st_size)
+                      for m in modules)
+        for disp in dispatchers:
+            disp._cache._cache_file._source_stamp = stamp
+    except (AttributeError, OSError, TypeError):  # pragma: no cover - numba internals moved
+        pass
+
+
+_tie_cache_to_sources((tick_sense, tick_plan, tick_sense_plan, tick_act),
+                      (sys.modules[__name__], _pk, _ctl))
