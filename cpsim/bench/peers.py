@@ -12,13 +12,12 @@ by each peer. Timings are medians over repeats.
 from __future__ import annotations
 
 import functools
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from cpsim.bench.report import make_row
+from cpsim.bench.report import make_row, median_time_s
 from cpsim.policy import fit
 from cpsim.policy.demo import bench_demo, min_jerk
 
@@ -31,16 +30,6 @@ N_BASIS = 25
 
 
 _row = functools.partial(make_row, SECTION)
-
-
-def _median_s(fn: Callable[[], Any], repeats: int) -> float:
-    fn()
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return float(np.median(out))
 
 
 def _cpsim(t: np.ndarray, y: np.ndarray) -> tuple[Callable, Callable]:
@@ -111,16 +100,16 @@ def run(quick: bool) -> list[dict[str, Any]]:
     t, y = bench_demo(4)
     rows: list[dict[str, Any]] = []
     ours_fit, ours_ro = _cpsim(t, y)
-    f_ms = _median_s(ours_fit, repeats * 3) * 1e3
-    r_ms = _median_s(ours_ro, repeats * 3) * 1e3
+    f_ms = median_time_s(ours_fit, repeats * 3) * 1e3
+    r_ms = median_time_s(ours_ro, repeats * 3) * 1e3
     rows += [_row("cpsim fit", f_ms, "ms", note="dmp kind, lsq, 4 DOF, 201 samples, 25 basis"),
              _row("cpsim rollout", r_ms, "ms", note="2000 steps of 1 ms, RK4"),
              _row("cpsim fit+rollout", f_ms + r_ms, "ms")]
     for label, make in PEERS.items():
         try:
             p_fit, p_ro = make(t, y)
-            pf = _median_s(p_fit, repeats) * 1e3
-            pr = _median_s(p_ro, repeats) * 1e3
+            pf = median_time_s(p_fit, repeats) * 1e3
+            pr = median_time_s(p_ro, repeats) * 1e3
         except Exception as exc:  # a peer that is not installed or fails is a note, not fatal
             rows.append(_row(f"{label}", None, "-",
                              note=f"not run: {type(exc).__name__}: {exc}"[:200]))
@@ -137,7 +126,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
     demos, source = reaches_75()
     for tt, yy in demos[:2]:
         fit(tt, yy)  # warm the kernels
-    s = _median_s(lambda: [fit(tt, yy) for tt, yy in demos], 1 if quick else 5)
+    s = median_time_s(lambda: [fit(tt, yy) for tt, yy in demos], 1 if quick else 5)
     rows.append(_row("cpsim fit all 75 reaches", s, "s", FIT75_TARGET_S,
                      note=f"cp2001, rls, 25 basis, 4 DOF; {source}"))
     for label in PEERS:
@@ -156,7 +145,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
                     for tt, yy in demos:
                         DMPs_discrete(n_dmps=4, n_bfs=N_BASIS, dt=0.01 / float(tt[-1])
                                       ).imitate_path(y_des=yy.T.copy())
-            ps = _median_s(fit75, 1)
+            ps = median_time_s(fit75, 1)
             rows.append(_row(f"{label} fit all 75 reaches", ps, "s",
                              ratio_to="cpsim fit all 75 reaches"))
         except Exception as exc:

@@ -15,11 +15,10 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 
-from cpsim.bench.report import make_row
+from cpsim.bench.report import make_row, median_time_s
 from cpsim.policy import fit
 from cpsim.policy.demo import bench_demo
 
@@ -44,16 +43,6 @@ def _on_demo_times(t: np.ndarray, ro_t: np.ndarray, ro_y: np.ndarray) -> np.ndar
     return np.stack([np.interp(t, ro_t, ro_y[:, j]) for j in range(ro_y.shape[1])], axis=1)
 
 
-def _median(fn, repeats: int) -> float:
-    fn()
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return float(np.median(out))
-
-
 def _step_us(pol, n_steps: int, repeats: int, coupled: bool) -> float:
     ya = pol.start.copy()
 
@@ -67,7 +56,7 @@ def _step_us(pol, n_steps: int, repeats: int, coupled: bool) -> float:
             for _ in range(n_steps):
                 step(DT)
 
-    return _median(loop, repeats) / n_steps * 1e6
+    return median_time_s(loop, repeats) / n_steps * 1e6
 
 
 _COMPILE_SNIPPET = """
@@ -110,7 +99,7 @@ def _peer_movement_primitives(t, y, n_steps, repeats) -> tuple[float, float, str
         for _ in range(n_steps):
             yy, yd = dmp.step(yy, yd)
 
-    us = _median(loop, repeats) / n_steps * 1e6
+    us = median_time_s(loop, repeats) / n_steps * 1e6
     return err, us, "DMP(int_dt=dt), open_loop default; step() default"
 
 
@@ -130,7 +119,7 @@ def _peer_pydmps(t, y, n_steps, repeats) -> tuple[float, float, str]:
         for _ in range(n_steps):
             d.step()
 
-    us = _median(loop, repeats) / n_steps * 1e6
+    us = median_time_s(loop, repeats) / n_steps * 1e6
     return err, us, "DMPs_discrete defaults, Euler"
 
 
@@ -150,7 +139,7 @@ def run(quick: bool) -> list[dict]:
                 err = repro_error(t, y, _on_demo_times(t, ro.t, ro.y))
                 rows.append(_row(f"repro {kind} {method} {integ}", err, "%", ERR_TARGET[kind],
                                  note="RMS/range, worst DOF; 4-DOF 2 s min-jerk, 100 Hz, dt 1 ms"))
-            ms = _median(lambda kind=kind, method=method: fit(t, y, kind=kind, method=method),
+            ms = median_time_s(lambda kind=kind, method=method: fit(t, y, kind=kind, method=method),
                          repeats * 3) * 1e3
             rows.append(_row(f"fit {kind} {method}", ms, "ms", FIT_TARGET_MS,
                              note="201 samples, 4 DOF, 25 basis"))
@@ -171,7 +160,7 @@ def run(quick: bool) -> list[dict]:
     us = _step_us(pol, n_steps // 5, repeats, False)
     rows.append(_row("step 4dof cp2001 rk4 free numpy-twin", us, "us",
                      ratio_to="step 4dof cp2001 rk4 free", note="pure-numpy twin of the kernel"))
-    ms = _median(lambda: fit(t, y, method="rls", backend="numpy"), repeats) * 1e3
+    ms = median_time_s(lambda: fit(t, y, method="rls", backend="numpy"), repeats) * 1e3
     rows.append(_row("fit cp2001 rls numpy-twin", ms, "ms", ratio_to="fit cp2001 rls"))
 
     # --- numba compile (cold cache) and warm-cache load, in fresh interpreters

@@ -35,6 +35,20 @@ def make_row(section: str, name: str, value: float | None, unit: str,
     return r
 
 
+def median_time_s(fn: Any, repeats: int) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` calls [s], after one warm-up call."""
+    import statistics
+    import time
+
+    fn()
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return float(statistics.median(out))
+
+
 def _cpu_model() -> str:
     """The CPU's model name (Linux /proc/cpuinfo), else platform.processor()."""
     try:

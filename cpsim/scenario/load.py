@@ -28,7 +28,8 @@ from cpsim.scenario.types import Perturbation, Scenario
 PHYSICS_DT_S = 0.001
 
 
-def _fmt(value: Any) -> str:
+def format_value(value: Any) -> str:
+    """A value as an error message shows it (TOML spelling of booleans, quoted strings)."""
     if isinstance(value, str):
         return repr(value)
     if isinstance(value, dict):
@@ -44,7 +45,7 @@ class _Checker:
         self.names = names or {}
 
     def fail(self, key: str, value: Any, allowed: str) -> ScenarioError:
-        got = "missing" if value is REQUIRED else f"got {_fmt(value)}"
+        got = "missing" if value is REQUIRED else f"got {format_value(value)}"
         return ScenarioError(f"{self.source}: {key}: {got}; allowed: {allowed}")
 
     def problem(self, key: str, what: str, allowed: str) -> ScenarioError:
@@ -110,7 +111,7 @@ class _Checker:
     def _choices(spec: Field, lead: str = " from ") -> str:
         if not spec.choices:
             return ""
-        return lead + ", ".join(_fmt(c) for c in spec.choices)
+        return lead + ", ".join(format_value(c) for c in spec.choices)
 
     @staticmethod
     def _range(spec: Field) -> str:
@@ -282,7 +283,7 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     if policy["source"] in ("file", "demo"):
         if policy["file"] is None:
             raise chk.fail("policy.file", REQUIRED, f"a path, since policy.source = "
-                           f"{_fmt(policy['source'])}")
+                           f"{format_value(policy['source'])}")
         file = (base_dir / policy["file"]).resolve()
         if not file.is_file():
             raise chk.fail("policy.file", policy["file"], "an existing file (relative to "
@@ -290,7 +291,7 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
         policy["file"] = str(file)
         if policy["joints"] is None:
             raise chk.fail("policy.joints", REQUIRED, "the joints the policy drives, since "
-                           f"policy.source = {_fmt(policy['source'])}")
+                           f"policy.source = {format_value(policy['source'])}")
     elif policy["file"] is not None:
         raise chk.fail("policy.file", policy["file"], 'no file when policy.source = "reach"')
     for h in policy["target"] or ():

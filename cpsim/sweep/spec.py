@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from cpsim.errors import ScenarioError
+from cpsim.scenario.load import format_value
 
 #: Column names a varied dimension may not take (they are columns of every row).
 RESERVED = ("run_id", "index", "seed", "coupling", "status", "error", "wall_s", "worker")
@@ -107,20 +108,12 @@ def _tidy(v: Any) -> Any:
     return v
 
 
-def _fmt(value: Any) -> str:
-    if isinstance(value, str):
-        return repr(value)
-    if isinstance(value, dict):
-        return "a table"
-    return str(value).replace("True", "true").replace("False", "false")
-
-
 class _Check:
     def __init__(self, source: str):
         self.source = source
 
     def fail(self, key: str, value: Any, allowed: str) -> ScenarioError:
-        got = "missing" if value is _MISSING else f"got {_fmt(value)}"
+        got = "missing" if value is _MISSING else f"got {format_value(value)}"
         return ScenarioError(f"{self.source}: {key}: {got}; allowed: {allowed}")
 
     def unknown(self, key: str, allowed: tuple[str, ...] | list[str]) -> ScenarioError:
