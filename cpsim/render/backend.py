@@ -88,3 +88,39 @@ def gl_context_class() -> tuple[str, Any]:
 def backend_name() -> str:
     """The name of the backend in use (egl, osmesa or glfw)."""
     return gl_context_class()[0]
+
+
+class OffscreenContext:
+    """A GL context with MuJoCo's render context bound to its offscreen framebuffer.
+
+    ``con`` is the ``MjrContext``; call ``make_current()`` before rendering with it and
+    ``close()`` (idempotent) to free both. Used by the video frames and the eye cameras.
+    """
+
+    def __init__(self, model: Any, width: int, height: int, font_scale: Any):
+        import mujoco
+
+        from cpsim.errors import RenderError
+
+        _, ctx_cls = gl_context_class()
+        self._gl = ctx_cls(width, height)
+        self._gl.make_current()
+        try:
+            self.con = mujoco.MjrContext(model, font_scale)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
+            if self.con.currentBuffer != mujoco.mjtFramebuffer.mjFB_OFFSCREEN:
+                raise RenderError("the GL backend gave no offscreen framebuffer")
+        except Exception:
+            self._gl.free()
+            self._gl = None
+            raise
+
+    def make_current(self) -> None:
+        self._gl.make_current()
+
+    def close(self) -> None:
+        if self._gl is not None:
+            self._gl.make_current()
+            self.con.free()
+            self._gl.free()
+            self._gl = None

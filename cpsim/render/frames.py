@@ -178,17 +178,8 @@ class FrameRenderer:
         self.label = label if label is not None else (
             name if coupling is None else f"{name} (coupling {'on' if coupling else 'off'})")
 
-        _, ctx_cls = backend.gl_context_class()
-        self._gl = ctx_cls(width, height)
-        self._gl.make_current()
-        try:
-            self._con = mujoco.MjrContext(m, _font_scale(height))
-            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
-            if self._con.currentBuffer != mujoco.mjtFramebuffer.mjFB_OFFSCREEN:
-                raise RenderError("the GL backend gave no offscreen framebuffer")
-        except Exception:
-            self._gl.free()
-            raise
+        self._gl = backend.OffscreenContext(m, width, height, _font_scale(height))
+        self._con = self._gl.con
         self.scene = mujoco.MjvScene(m, maxgeom=m.ngeom + OVERLAY_GEOMS)
         self._rect = mujoco.MjrRect(0, 0, width, height)
         self._buf = np.empty((height, width, 3), dtype=np.uint8)
@@ -265,10 +256,7 @@ class FrameRenderer:
 
     def close(self) -> None:
         if getattr(self, "_gl", None) is not None:
-            self._gl.make_current()
-            self._con.free()
-            self._gl.free()
-            self._gl = None
+            self._gl.close()
 
     def __enter__(self) -> FrameRenderer:
         return self

@@ -99,15 +99,9 @@ class EyeRenderer:
             raise InputError(f"eye image {width}x{height} exceeds the model's offscreen buffer "
                              f"{model.vis.global_.offwidth}x{model.vis.global_.offheight}")
         self.model, self.width, self.height = model, width, height
-        _, ctx_cls = backend.gl_context_class()
-        self._gl = ctx_cls(width, height)
-        self._gl.make_current()
-        try:
-            self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
-        except Exception:
-            self._gl.free()
-            raise
+        self._gl = backend.OffscreenContext(model, width, height,
+                                            mujoco.mjtFontScale.mjFONTSCALE_100)
+        self._con = self._gl.con
         self.scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 10)
         # Eye images need colour, not looks: no shadows, reflections or skybox (each costs a
         # render pass on a software rasteriser).
@@ -140,10 +134,7 @@ class EyeRenderer:
 
     def close(self) -> None:
         if getattr(self, "_gl", None) is not None:
-            self._gl.make_current()
-            self._con.free()
-            self._gl.free()
-            self._gl = None
+            self._gl.close()
 
     def __del__(self) -> None:
         try:
