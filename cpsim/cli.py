@@ -36,8 +36,12 @@ def _print_summary(metrics: dict[str, Any]) -> None:
           f"phase delay {f(metrics['phase_delay_s'], '.3f')} s"
           + ("" if metrics.get("hand_final_error_m") is None else
              f", hand error {metrics['hand_final_error_m'] * 1e3:.1f} mm"))
+    print(f"  deviation from the nominal plan rms {f(metrics['deviation_rms_rad'], '.2e')} "
+          f"rad, max {f(metrics['deviation_max_rad'], '.2e')} rad; hand path "
+          f"{f(metrics['hand_path_deviation_m'], '.3f')} m; effort "
+          f"{f(metrics['effort_nm2s'], '.1f')} N^2 m^2 s")
     if metrics["diverged"]:
-        print(f"  DIVERGED at {metrics['diverged_at_s']:.3f} s")
+        print(f"  DIVERGED at {metrics['diverged_at_s']:.3f} s: {metrics['diverged_cause']}")
 
 
 def _overrides(items: Sequence[str]) -> dict[str, Any]:

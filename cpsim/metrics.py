@@ -1,23 +1,33 @@
-"""Metrics of a run, computed from its log (``metrics.json``).
+"""Metrics of a run, computed from its saved log and metadata alone (``metrics.json``).
 
-Top-level values are over the driven joints; ``per_joint`` repeats them per joint. Tracking
-error is plan minus actual at the same tick, both sampled before the physics step.
+Two kinds of error, which must not be confused (see README, "Measuring fairly"):
+
+- ``tracking_*`` is plan minus arm at the same tick, both sampled before the physics step: the
+  error the servo sees. With coupling on, the plan moves towards the arm, so this error
+  shrinks by construction; it cannot judge the coupling.
+- ``deviation_*`` and ``hand_path_deviation_m`` compare the arm with the *nominal plan* (the
+  same policy and goal schedule, uncoupled and unperturbed, integrated by the runner beside the
+  real one), which the coupling cannot move. Goal, time to goal, torque, effort, speed, jerk
+  and acceleration are judged against physics and the goal.
+
+Top-level values are over the driven joints; ``per_joint`` repeats the joint measures per
+joint. Values that do not exist (a goal never reached, a diverged run's NaNs) are ``None``, so
+``metrics.json`` is strict JSON.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import math
+from typing import Any
 
-import mujoco
 import numpy as np
-
-if TYPE_CHECKING:
-    from cpsim.runner import RunResult, Simulation
 
 #: Progress r at which a movement counts as done, for phase_delay_s.
 PHASE_DONE = 0.95
-#: Window after the end of the last perturbation over which post-release tracking is measured [s].
+#: Window after the end of the last perturbation over which post-release behaviour is measured [s].
 POST_RELEASE_S = 0.5
+#: Points of the hand path compared at once with the nominal path (bounds the memory used).
+_PATH_CHUNK = 256
 
 
 def _first_settled(ok: np.ndarray) -> int | None:
@@ -28,8 +38,8 @@ def _first_settled(ok: np.ndarray) -> int | None:
     return 0 if bad.size == 0 else int(bad[-1]) + 1
 
 
-def _f(x: Any) -> float | None:
-    return None if x is None else float(x)
+def _max_abs(x: np.ndarray) -> float | None:
+    return float(np.abs(x).max()) if x.size else None
 
 
 def joint_measures(t: np.ndarray, q: np.ndarray, plan: np.ndarray, goal: np.ndarray,
@@ -49,77 +59,110 @@ def joint_measures(t: np.ndarray, q: np.ndarray, plan: np.ndarray, goal: np.ndar
     }
 
 
-def compute_metrics(result: RunResult, sim: Simulation) -> dict[str, Any]:
-    """The metrics dict of a run (deterministic values; timing kept apart under ``timing``)."""
-    log, meta = result.log, result.meta
-    didx = sim.driven_idx
+def compute_metrics(log: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[str, Any]:
+    """The metrics dict of a run from its log and metadata (as saved in log.npz)."""
+    joints, driven = list(meta["joints"]), list(meta["driven"])
+    didx = [joints.index(j) for j in driven]
+    dt = float(meta["dt"])
     t, q = log["t"], log["q"][:, didx]
     plan, goal = log["plan_y"], log["goal"]
     tau, sat = log["tau"][:, didx], log["saturated"][:, didx]
-    tol = sim.scenario.metrics["goal_tol_rad"]
+    tol = meta["scenario"]["metrics"]["goal_tol_rad"]
     top = joint_measures(t, q, plan, goal, tau, sat, tol)
+    top["goal_reached"] = top["time_to_goal_s"] is not None
+
+    nominal = log["nominal_y"]
+    dev = q - nominal
+    top["deviation_rms_rad"] = float(np.sqrt(np.mean(dev ** 2)))
+    top["deviation_max_rad"] = float(np.abs(dev).max())
+    top["hand_path_deviation_m"] = path_deviation(log["hand_xyz"], log["nominal_hand_xyz"])
+    top["peak_plan_acc_rad_s2"] = float(np.abs(log["plan_ydd"]).max())
+    acc = np.diff(log["qd"][:, didx], axis=0) / dt
+    top["peak_acc_rad_s2"] = _max_abs(acc)
+    top["effort_nm2s"] = float(np.sum(tau ** 2) * dt)
 
     # After the last windowed perturbation ends (e.g. a release): the overshoot past the final
-    # goal, in the direction of the remaining movement, and how far plan and arm are apart.
-    ends = [k.p.stop_s for k in sim.kinds if k.p.stop_s > k.p.start_s
-            and k.p.stop_s < t[-1]]
+    # goal, in the direction of the remaining movement, and how the arm behaves.
+    ends = [p["stop_s"] for p in meta["perturbations"]
+            if p["stop_s"] > p["start_s"] and p["stop_s"] < t[-1]]
     k_end = int(np.searchsorted(t, max(ends))) if ends else 0
     direction = np.sign(goal[-1] - q[k_end])
     top["overshoot_rad"] = float(np.clip((q[k_end:] - goal[-1]) * direction, 0, None).max())
+    top["post_release_tracking_max_rad"] = None
+    top["post_release_peak_speed_rad_s"] = None
+    top["post_release_peak_jerk_rad_s3"] = None
     if ends:
         sel = slice(k_end, int(np.searchsorted(t, max(ends) + POST_RELEASE_S)))
-        top["post_release_tracking_max_rad"] = float(np.abs(plan[sel] - q[sel]).max())
-        # The jump on release: the fastest joint speed just after it.
-        qd = log["qd"][sel, didx]
-        top["post_release_peak_speed_rad_s"] = float(np.abs(qd).max())
-    else:
-        top["post_release_tracking_max_rad"] = None
-        top["post_release_peak_speed_rad_s"] = None
+        top["post_release_tracking_max_rad"] = _max_abs(plan[sel] - q[sel])
+        # The jump on release: the fastest joint speed just after it, and its jerk (second
+        # difference of the speed over one tick).
+        top["post_release_peak_speed_rad_s"] = _max_abs(log["qd"][sel, didx])
+        top["post_release_peak_jerk_rad_s3"] = _max_abs(
+            np.diff(log["qd"][sel, didx], n=2, axis=0) / dt ** 2)
 
-    top["phase_delay_s"] = _phase_delay(result, sim)
-    top["hand_final_error_m"] = _hand_error(result, sim)
+    top["phase_delay_s"] = _phase_delay(t, log["phase_r"], log["nominal_r"])
+    top["hand_final_error_m"] = _hand_error(log, meta)
     top["diverged"] = bool(meta["diverged"])
     top["diverged_at_s"] = meta["diverged_at_s"]
+    top["diverged_cause"] = meta.get("diverged_cause")
+    top["mujoco_warnings"] = dict(meta.get("mujoco_warnings", {}))
     top["coupling"] = bool(meta["coupling"])
     top["scenario"] = meta["name"]
     top["seed"] = int(meta["seed"])
     top["per_joint"] = {
-        name: joint_measures(t, q[:, i], plan[:, i], goal[:, i], tau[:, i], sat[:, i], tol)
-        for i, name in enumerate(sim.driven)
+        name: {**joint_measures(t, q[:, i], plan[:, i], goal[:, i], tau[:, i], sat[:, i], tol),
+               "deviation_max_rad": float(np.abs(dev[:, i]).max())}
+        for i, name in enumerate(driven)
     }
-    wall = meta.get("wall_time_s")
-    top["timing"] = {"wall_time_s": wall, "real_time_factor":
-                     None if not wall else float(t[-1] / wall)}
-    return top
+    return strict(top)
 
 
-def _phase_delay(result: RunResult, sim: Simulation) -> float | None:
-    """Time lost against the unperturbed policy: when mean progress r reaches PHASE_DONE."""
-    r = result.log["phase_r"].mean(axis=1)
-    t = result.log["t"]
-    done = np.flatnonzero(r >= PHASE_DONE)
-    if not done.size:
+def path_deviation(path: np.ndarray, reference: np.ndarray) -> float | None:
+    """Largest distance [m] of the points of ``path`` (P, 3) from the polyline ``reference``
+    (R, 3), independent of time: how far the hand strayed from the nominal hand path."""
+    if not len(path) or not len(reference):
         return None
-    ro = sim.policy.rollout(dt=sim.dt, duration=float(t[-1]) + 5.0,
-                            goal=result.log["goal"][0], start=result.log["q"][0, sim.driven_idx])
-    nominal = np.flatnonzero(ro.r.mean(axis=1) >= PHASE_DONE)
-    if not nominal.size:
+    if len(reference) == 1:
+        return float(np.linalg.norm(path - reference[0], axis=1).max())
+    a, b = reference[:-1], reference[1:]
+    ab = b - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    worst = 0.0
+    for i in range(0, len(path), _PATH_CHUNK):
+        p = path[i:i + _PATH_CHUNK, None, :]
+        u = np.clip(np.einsum("pij,ij->pi", p - a, ab) / ab2, 0.0, 1.0)
+        d2 = np.sum((a + u[..., None] * ab - p) ** 2, axis=2)
+        worst = max(worst, float(np.sqrt(d2.min(axis=1)).max()))
+    return worst
+
+
+def _phase_delay(t: np.ndarray, r: np.ndarray, nominal_r: np.ndarray) -> float | None:
+    """Time lost against the nominal plan: when mean progress r reaches PHASE_DONE."""
+    done = np.flatnonzero(r.mean(axis=1) >= PHASE_DONE)
+    nominal = np.flatnonzero(nominal_r.mean(axis=1) >= PHASE_DONE)
+    if not done.size or not nominal.size:
         return None
-    return float(t[done[0]] - ro.t[nominal[0]])
+    return float(t[done[0]] - t[nominal[0]])
 
 
-def _hand_error(result: RunResult, sim: Simulation) -> float | None:
+def _hand_error(log: dict[str, np.ndarray], meta: dict[str, Any]) -> float | None:
     """Distance from the right fingertip to the final Cartesian target [m], if one is set."""
-    target = sim.target_xyz
-    for p in sim.scenario.perturbations:
-        if p.kind == "goal_switch":
-            target = sim.switch_targets.get(p.index)
-    if target is None:
+    target = meta.get("target_xyz")
+    switches = meta.get("switch_targets", {})
+    for i, p in enumerate(meta["perturbations"]):
+        if p["kind"] == "goal_switch":
+            target = switches.get(str(i))
+    if target is None or not len(log["hand_xyz"]):
         return None
-    from cpsim import constants
+    return float(np.linalg.norm(log["hand_xyz"][-1] - np.asarray(target)))
 
-    m, d = sim.model, mujoco.MjData(sim.model)
-    d.qpos[sim.robot.qpos_adr] = result.log["q"][-1]
-    mujoco.mj_kinematics(m, d)
-    site = m.site(constants.R_FINGERTIP).id
-    return float(np.linalg.norm(d.site_xpos[site] - np.asarray(target)))
+
+def strict(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

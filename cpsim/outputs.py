@@ -51,7 +51,7 @@ def atomic_file(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
 
 def write_json(path: str | Path, data: Any) -> None:
     with atomic_file(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=False, allow_nan=False) + "\n")
 
 
 def write_run(result: RunResult, out_dir: str | Path,
@@ -61,7 +61,7 @@ def write_run(result: RunResult, out_dir: str | Path,
 
     out = Path(out_dir)
     with staged_dir(out) as tmp:
-        (tmp / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+        (tmp / "metrics.json").write_text(json.dumps(result.metrics, indent=2, allow_nan=False) + "\n")
         save_log(result, tmp / "log.npz")
         plot_run(result.log, result.meta, tmp / "plot.png")
         if extra is not None:

@@ -78,6 +78,9 @@ class Hold(Kind):
 
     def start(self, sim: Simulation) -> None:
         d = sim.data
+        # site_xpos is from the last step's forward pass (the state before it): bring the
+        # kinematics to the current state first, or the anchor lags the hand by one step.
+        mujoco.mj_kinematics(sim.model, d)
         d.mocap_pos[self.mocap] = d.site_xpos[self.site]
         mujoco.mju_mat2Quat(d.mocap_quat[self.mocap], d.site_xmat[self.site])
         d.eq_active[self.eq] = 1
@@ -169,7 +172,19 @@ class GoalSwitch(Kind):
 
 
 class SensorFault(Kind):
-    """Noise, delay or dropout on the positions fed back to the policy (not the controller)."""
+    """Noise, delay or dropout on the measured positions of the driven joints.
+
+    ``affects`` says who reads the faulty sensor: the policy's coupling (``policy``), the
+    servo (``controller``), or both as on a robot (``both``, the default). The servo reads the
+    faulty angles and, under a delay, the velocities of the same (delayed) instant.
+    """
+
+    def __init__(self, p: Perturbation):
+        super().__init__(p)
+        self.to_policy = p.params["affects"] in ("both", "policy")
+        #: The fused loop cannot hand the servo another reading: the runner takes its
+        #: reference path when this is true.
+        self.reaches_controller = p.params["affects"] in ("both", "controller")
 
     def bind(self, model: mujoco.MjModel) -> None:
         self.delay_ticks = 0
@@ -179,13 +194,34 @@ class SensorFault(Kind):
         sel = prm["joints"] or sim.driven
         self.mask = np.array([j in sel for j in sim.driven])
         self.delay_ticks = round(prm["delay_s"] / sim.dt)
+        self.reading: np.ndarray | None = None  # the last faulty reading (dropout holds it)
         sim.sensor = self
 
     def stop(self, sim: Simulation) -> None:
         sim.sensor = None
 
     def read(self, sim: Simulation, k: int, y_true: np.ndarray) -> np.ndarray:
-        """The fed-back reading at tick k from the logged history of true positions."""
+        """The value fed back to the policy at tick k: the faulty reading, or the true
+        positions when the fault does not reach the policy (the reading is still drawn, so
+        the random stream and the controller's reading do not depend on ``affects``)."""
+        self.reading = self._reading(sim, k, y_true)
+        return self.reading if self.to_policy else y_true
+
+    def controller_reading(self, sim: Simulation, k: int, q: np.ndarray, qd: np.ndarray,
+                           fed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (30,) angles and speeds the servo reads at tick k."""
+        if not self.reaches_controller:
+            return q, qd
+        q, qd = q.copy(), qd.copy()
+        q[sim.driven_idx] = self.reading
+        if self.delay_ticks:
+            k_seen = max(k - self.delay_ticks, 0)
+            qd[sim.driven_idx] = np.where(self.mask, sim.log_qd[k_seen, sim.driven_idx],
+                                          qd[sim.driven_idx])
+        return q, qd
+
+    def _reading(self, sim: Simulation, k: int, y_true: np.ndarray) -> np.ndarray:
+        """The faulty reading at tick k from the logged history of true positions."""
         prm = self.p.params
         y = y_true
         if self.delay_ticks:
@@ -193,9 +229,10 @@ class SensorFault(Kind):
             y = sim.log_q[max(k - self.delay_ticks, 0), sim.driven_idx]
         if prm["noise_rad"] > 0:
             y = y + sim.rng.normal(0.0, prm["noise_rad"], y.shape)
-        if prm["dropout"] > 0 and sim.last_fed is not None:
+        held = self.reading if self.reading is not None else sim.last_fed
+        if prm["dropout"] > 0 and held is not None:
             lost = sim.rng.random(y.shape) < prm["dropout"]
-            y = np.where(lost, sim.last_fed, y)
+            y = np.where(lost, held, y)
         return np.where(self.mask, y, y_true)
 
 

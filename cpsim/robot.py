@@ -194,6 +194,8 @@ def load_robot(
     mass_scale: float = 1.0,
     armature: ArrayLike | None = None,
     damping: ArrayLike | None = None,
+    added_armature: float = 0.0,
+    damping_scale: float = 1.0,
 ) -> Robot:
     """Compile the scene and build the matching Pinocchio model.
 
@@ -202,6 +204,8 @@ def load_robot(
     mass_scale: factor on the mass and inertia of every robot body, in MuJoCo only.
     armature: joint armature [kg m^2] (scalar or (30,)) replacing the nominal, MuJoCo only.
     damping: joint damping [N m s/rad] (scalar or (30,)) replacing the nominal, MuJoCo only.
+    added_armature: rotor inertia [kg m^2] added to every robot joint's, MuJoCo only.
+    damping_scale: factor on every robot joint's damping (after ``damping``), MuJoCo only.
 
     The variations make a model mismatch for robustness studies; the Pinocchio model and
     :attr:`Robot.damping` stay nominal (what the controller believes).
@@ -233,6 +237,12 @@ def load_robot(
         changed = True
     if damping is not None:
         mj_model.dof_damping[dof_adr] = _per_joint(damping, "damping")
+        changed = True
+    if added_armature:
+        mj_model.dof_armature[dof_adr] += _per_joint(added_armature, "added_armature")
+        changed = True
+    if damping_scale != 1.0:
+        mj_model.dof_damping[dof_adr] *= _per_joint(damping_scale, "damping_scale")
         changed = True
     mj_data = mujoco.MjData(mj_model)
     if changed:

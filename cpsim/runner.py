@@ -13,10 +13,11 @@ The log is the product: metrics, plots and videos are made from it afterwards.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,9 +31,13 @@ from cpsim.controller import ComputedTorqueController
 from cpsim.errors import InputError
 from cpsim.policy_setup import build_policy, resolve_goal
 from cpsim.robot import Robot, load_robot
-from cpsim.scenario.load import PHYSICS_DT_S
 from cpsim.scenario.types import Scenario
 from cpsim.tick_kernels import (
+    BAD_FED,
+    BAD_PLAN,
+    BAD_STATE,
+    BAD_TORQUE,
+    MJ_WARNING,
     N_I,
     RW_GEAR,
     RW_GOAL,
@@ -43,8 +48,24 @@ from cpsim.tick_kernels import (
     tick_sense_plan,
 )
 
-#: A run is marked diverged when a joint speed exceeds this [rad/s] or a value is not finite.
-DIVERGED_SPEED = 1e3
+#: A run diverges when a joint angle [rad] or speed [rad/s], or a planned angle [rad], exceeds
+#: this in size or is not finite (as is any torque that is not finite, or a MuJoCo warning).
+DIVERGED_LIMIT = 1e3
+#: Kept for callers of the first versions: the speed bound of divergence [rad/s].
+DIVERGED_SPEED = DIVERGED_LIMIT
+#: The one-line cause of each way a run diverges, by tick-kernel return code.
+CAUSES = {
+    BAD_STATE: f"joint angle or speed not finite or beyond {DIVERGED_LIMIT:g}",
+    BAD_PLAN: f"plan not finite or beyond {DIVERGED_LIMIT:g} rad",
+    BAD_TORQUE: "inverse-dynamics torque not finite",
+    MJ_WARNING: "MuJoCo warning",
+}
+#: Largest h * alpha_py of the coupling term (14) for which RK4 / Euler are stable: the real
+#: axis of their stability regions (|1 - z + z^2/2 - z^3/6 + z^4/24| <= 1 up to z = 2.785).
+COUPLING_STABLE_H_ALPHA = {"rk4": 2.785, "euler": 2.0}
+#: Spacing of the hand-path samples [s] (hand_xyz, nominal_hand_xyz): 200 Hz is dense enough
+#: that the path between samples is straight to well under a millimetre at reaching speeds.
+HAND_SAMPLE_S = 0.005
 
 class Addon:
     """A part of a run beside the policy and the perturbations (e.g. vision that sets goals).
@@ -110,15 +131,18 @@ class Simulation:
                        if name in ADDONS]
         for addon in self.addons:
             addon.build(spec)
-        self.robot: Robot = load_robot(spec)
+        mv = scenario.model
+        # Model mismatch in MuJoCo only, on the robot's bodies and joints (not the props).
+        self.robot: Robot = load_robot(spec, mass_scale=mv["mass_scale"],
+                                       added_armature=mv["armature"],
+                                       damping_scale=mv["damping_scale"])
         self.spec = spec
         self.model, self.data = self.robot.mj_model, self.robot.mj_data
-        self._apply_model_variations(scenario.model)
         for kind in self.kinds:
             kind.bind(self.model)
 
         self.dt = 1.0 / scenario.run["control_hz"]
-        self.n_sub = round(self.dt / PHYSICS_DT_S)
+        self.n_sub = round(self.dt / self.model.opt.timestep)
         self.n_ticks = int(round(scenario.run["duration_s"] / self.dt)) + 1
 
         self.driven = list(scenario.policy["joints"])
@@ -158,14 +182,6 @@ class Simulation:
         # The scene is fixed once built. MjSpec.to_xml takes 15-60 ms: set-up work, which
         # was a third of the wall time of a 2 s run when done after the loop.
         self._scene_xml: str | None = None
-
-    def _apply_model_variations(self, m: dict[str, Any]) -> None:
-        """Change the simulated model only; the controller keeps the nominal one."""
-        model = self.model
-        model.body_mass[1:] *= m["mass_scale"]
-        model.body_inertia[1:] *= m["mass_scale"]
-        model.dof_armature[:] += m["armature"]
-        model.dof_damping[:] *= m["damping_scale"]
 
     def set_goal(self, goal: np.ndarray) -> None:
         """Change the policy's goal on line (goal switch)."""
@@ -207,25 +223,40 @@ class Simulation:
                 and len(qa) == nj and len(da) == nj
                 and np.array_equal(qa, np.arange(qa[0], qa[0] + nj))
                 and np.array_equal(da, np.arange(da[0], da[0] + nj))
-                and self.model.nu == len(self.act_joint))
+                and self.model.nu == len(self.act_joint)
+                and not any(getattr(k, "reaches_controller", False) for k in self.kinds))
 
     def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
-        """Simulate the whole scenario and return the log."""
+        """Simulate the whole scenario and return the log.
+
+        The run stops at the first tick whose state, plan or torque is not finite (or out of
+        :data:`DIVERGED_LIMIT`), or after a physics step in which MuJoCo raised a warning (it
+        resets the state after a bad acceleration, so a run would silently go on from the
+        keyframe): ``meta["diverged"]`` with ``diverged_at_s`` and ``diverged_cause``.
+        """
         n = self.n_ticks
         starts, stops, log_active = self._schedule(n)
-        if self._kernels_apply():
-            log, diverged_at = self._loop_kernels(n, starts, stops, progress)
-        else:
-            log, diverged_at = self._loop_reference(n, starts, stops, progress)
+        counters = self.data.warning.number  # a view: MuJoCo's per-kind warning counts
+        counters[:] = 0
+        with _captured_mujoco_warnings() as texts:
+            if self._kernels_apply():
+                log, diverged_at, code = self._loop_kernels(n, starts, stops, progress)
+            else:
+                log, diverged_at, code = self._loop_reference(n, starts, stops, progress)
+        if diverged_at is None and counters.any():  # the last physics step warned
+            diverged_at, code = n - 1, MJ_WARNING
         if progress is not None:
             progress(1.0)
         end = n if diverged_at is None else diverged_at + 1
         log = {k: np.ascontiguousarray(v[:end]) for k, v in log.items()}
         log["active"] = log_active[:end]
         log = {"t": np.arange(end) * self.dt, **{k: log[k] for k in _LOG_KEYS}}
+        log.update(self._nominal(log["goal"]))
+        log.update(self._hand_paths(log["q"], log["nominal_y"]))
         addons = self.addons
         for addon in addons:
             log.update({k: v[:end] for k, v in addon.log(self, n).items()})
+        warnings = {mujoco.mjtWarning(i).name: int(c) for i, c in enumerate(counters) if c}
         meta = {
             "scenario": self.scenario.as_dict(), "name": self.scenario.name,
             "seed": self.seed, "coupling": self.coupling, "joints": list(constants.JOINTS),
@@ -237,20 +268,86 @@ class Simulation:
             "hand_site": constants.R_FINGERTIP,
             "diverged": diverged_at is not None,
             "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
+            "diverged_cause": None if diverged_at is None else self._cause(code, texts),
+            "mujoco_warnings": warnings,
+            "mujoco_messages": texts,
             "scene_xml": self.robot_xml(),
         }
         for addon in addons:
             meta.update(addon.info())
         return RunResult(log=log, meta=meta)
 
+    def _cause(self, code: int, texts: list[str]) -> str:
+        """The one-line reason a run diverged, with a hint where the scenario explains it."""
+        cause = CAUSES[code]
+        if code == MJ_WARNING and texts:
+            cause = f"MuJoCo warning: {texts[0]}"
+        h_alpha = self.dt * self.policy.alpha_py
+        limit = COUPLING_STABLE_H_ALPHA.get(self.policy.integrator, 2.0)
+        if self.coupling and h_alpha > limit:
+            cause += (f" (coupling.alpha_py / run.control_hz = {h_alpha:.3g} exceeds "
+                      f"{limit}, where the {self.policy.integrator} step of eq. 14 is stable)")
+        return cause
+
+    def _nominal(self, goals: np.ndarray) -> dict[str, np.ndarray]:
+        """The nominal plan: the same policy and goal schedule (the logged goal), no coupling
+        and no perturbation. Deviation from it measures what coupling cannot move.
+
+        Returns nominal_y (n, n_driven) [rad] and nominal_r (n, n_driven), progress in [0, 1].
+        """
+        n, nd = goals.shape
+        pol = self.policy
+        y_out, r_out = np.empty((n, nd)), np.empty((n, nd))
+        if n == 0:
+            return {"nominal_y": y_out, "nominal_r": r_out}
+        pol.reset(start=self.posture[self.driven_idx], goal=goals[0])
+        y_out[0] = pol.output()[0]
+        r_out[0] = pol.phase()[0]
+        changes = np.flatnonzero((goals[1:] != goals[:-1]).any(axis=1)) + 1
+        k0 = 1
+        for k1 in [*changes.tolist(), n]:
+            for k in range(k0, k1):
+                y_out[k] = pol.step(self.dt)[0]
+                r_out[k] = pol.phase()[0]
+            if k1 < n:
+                pol.set_goal(goals[k1])
+                y_out[k1] = pol.step(self.dt)[0]
+                r_out[k1] = pol.phase()[0]
+            k0 = k1 + 1
+        return {"nominal_y": y_out, "nominal_r": r_out}
+
+    def _hand_paths(self, q: np.ndarray, nominal_y: np.ndarray) -> dict[str, np.ndarray]:
+        """The right fingertip [m] at HAND_SAMPLE_S spacing (and the last tick), for the arm
+        (hand_xyz) and for the nominal plan on the nominal posture (nominal_hand_xyz); hand_k
+        holds the tick of each sample."""
+        n = q.shape[0]
+        stride = max(1, int(round(HAND_SAMPLE_S / self.dt)))
+        ks = np.unique(np.r_[np.arange(0, n, stride), n - 1]) if n else np.zeros(0, int)
+        m, d = self.model, mujoco.MjData(self.model)
+        site = m.site(constants.R_FINGERTIP).id
+        qadr, didx = self.robot.qpos_adr, self.driven_idx
+        hand, nominal = np.empty((ks.size, 3)), np.empty((ks.size, 3))
+        qn = self.posture.copy()
+        for out, rows in ((hand, None), (nominal, nominal_y)):
+            for i, k in enumerate(ks):
+                if rows is None:
+                    d.qpos[qadr] = q[k]
+                else:
+                    qn[didx] = rows[k]
+                    d.qpos[qadr] = qn
+                mujoco.mj_kinematics(m, d)
+                out[i] = d.site_xpos[site]
+        return {"hand_k": ks.astype(np.int64), "hand_xyz": hand, "nominal_hand_xyz": nominal}
+
     def _loop_reference(self, n: int, starts: dict, stops: dict,
-                        progress: Callable[[float], None] | None) -> tuple[dict, int | None]:
+                        progress: Callable[[float], None] | None
+                        ) -> tuple[dict, int | None, int]:
         """The loop in plain numpy: the specification the fused path is tested against."""
         nj, nd = len(constants.JOINTS), len(self.driven)
         m, d = self.model, self.data
         qadr, dadr, didx = self.robot.qpos_adr, self.robot.dof_adr, self.driven_idx
         log_q = self.log_q = np.zeros((n, nj))
-        log_qd = np.zeros((n, nj))
+        log_qd = self.log_qd = np.zeros((n, nj))
         log_y, log_yd, log_ydd = np.zeros((n, nd)), np.zeros((n, nd)), np.zeros((n, nd))
         log_r, log_s = np.zeros((n, nd)), np.zeros((n, nd))
         log_fed, log_goal = np.zeros((n, nd)), np.zeros((n, nd))
@@ -261,17 +358,22 @@ class Simulation:
         addons = self.addons
         pol, ctrl = self.policy, self.controller
         y, yd, ydd = (np.array(a, dtype=float) for a in pol.output())
-        diverged_at = None
+        diverged_at, code = None, 0
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         coupling = self.coupling
+        limit = DIVERGED_LIMIT
+        counters = d.warning.number
         for k in range(n):
+            if counters.any():  # the last physics step raised a MuJoCo warning
+                diverged_at, code = k, MJ_WARNING
+                break
             q = d.qpos[qadr]
             qd = d.qvel[dadr]
             log_q[k] = q
             log_qd[k] = qd
-            if not (np.isfinite(qd).all() and np.abs(qd).max() < DIVERGED_SPEED):
-                diverged_at = k
+            if not (np.abs(qd).max() < limit and np.abs(q).max() < limit):  # NaN fails too
+                diverged_at, code = k, BAD_STATE
                 break
             for kind in stops.get(k, ()):
                 kind.stop(self)
@@ -280,8 +382,10 @@ class Simulation:
             for addon in addons:
                 addon.tick(self, k)
             fed = q[didx]
+            q_ctrl, qd_ctrl = q, qd
             if self.sensor is not None:
                 fed = self.sensor.read(self, k, fed)
+                q_ctrl, qd_ctrl = self.sensor.controller_reading(self, k, q, qd, fed)
             self.last_fed = fed
             if k > 0:
                 y, yd, ydd = pol.step(self.dt, y_actual=fed if coupling else None)
@@ -289,7 +393,14 @@ class Simulation:
             log_fed[k] = fed
             log_goal[k] = self.goal
             log_r[k], log_s[k] = pol.phase()
-            tau, sat = ctrl.compute(q, qd, y, yd, ydd)
+            if not (np.abs(y).max() < limit and np.isfinite(yd).all()
+                    and np.isfinite(ydd).all()):
+                diverged_at, code = k, BAD_PLAN
+                break
+            tau, sat = ctrl.compute(q_ctrl, qd_ctrl, y, yd, ydd)
+            if not np.isfinite(tau).all():
+                diverged_at, code = k, BAD_TORQUE
+                break
             tau = tau * self.strength
             log_tau[k], log_sat[k] = tau, sat
             log_mocap[k] = d.mocap_pos
@@ -304,10 +415,11 @@ class Simulation:
                "plan_ydd": log_ydd, "phase_r": log_r, "phase_s": log_s, "fed_y": log_fed,
                "goal": log_goal, "tau": log_tau, "saturated": log_sat,
                "contact_force": log_contact, "mocap_pos": log_mocap}
-        return log, diverged_at
+        return log, diverged_at, code
 
     def _loop_kernels(self, n: int, starts: dict, stops: dict,
-                      progress: Callable[[float], None] | None) -> tuple[dict, int | None]:
+                      progress: Callable[[float], None] | None
+                      ) -> tuple[dict, int | None, int]:
         """The same loop with its glue in three compiled calls per tick (see _tick_*).
 
         Ticks with Python hooks (a perturbation's onset or end, an addon, a sensor fault) split
@@ -323,19 +435,20 @@ class Simulation:
         col = {name: L[offs[i]:offs[i + 1]].reshape(n, widths[i]) for i, name in enumerate(
             ("q", "qd", "plan_y", "plan_yd", "plan_ydd", "phase_r", "phase_s", "fed_y", "goal",
              "tau", "saturated", "contact_force", "mocap_pos"))}
-        self.log_q = col["q"]
+        self.log_q, self.log_qd = col["q"], col["qd"]
         fed_log, con_log = col["fed_y"], col["contact_force"]
         RW = np.zeros((3, max(nj, nu, nd)))
         RW[RW_GEAR, :nu] = self.act_gear
         qa0, da0 = int(self.robot.qpos_adr[0]), int(self.robot.dof_adr[0])
         qpos, qvel = d.qpos[qa0:qa0 + nj], d.qvel[da0:da0 + nj]  # views into MjData
         dctrl, mocap = d.ctrl, d.mocap_pos
+        counters = d.warning.number  # a view: checked by the sensing kernel every tick
         pol, ctrl = self.policy, self.controller
         CB, sat, a = ctrl._buf, ctrl._sat, ctrl._buf[_ctl.R_A]
         pm, pdata = ctrl._model, ctrl._data
         kind, S, W, CH, Q, P = pol._args
         method, coupled = pol._m, int(bool(self.coupling))
-        dt, limit = float(self.dt), DIVERGED_SPEED
+        dt, limit = float(self.dt), DIVERGED_LIMIT
         hook_ticks = set(starts) | set(stops)
         addons = self.addons
         report_every = max(n // 20, 1)
@@ -344,13 +457,14 @@ class Simulation:
         sense_plan, sense, plan, act = tick_sense_plan, tick_sense, tick_plan, tick_act
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
-        diverged_at = None
+        diverged_at, code = None, 0
         # Sensing and the policy are split only on ticks with Python work between them; a
         # sensor fault is switched on and off at hook ticks, so ``split`` changes only there.
         split = bool(addons) or self.sensor is not None
         for k in range(n):
             if split or k in hook_ticks:
-                if sense(L, k, qpos, qvel, idx, nd, limit):
+                code = sense(L, k, qpos, qvel, idx, nd, limit, counters)
+                if code:
                     diverged_at = k
                     break
                 self.last_fed = fed_log[k - 1] if k > 0 else self.last_fed
@@ -367,19 +481,21 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None
-                if plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
-                    raise InputError(f"y_actual must be finite; got {fed} (the state was not "
-                                     "advanced)")
+                code = plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW,
+                            limit)
             else:
-                r = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW,
-                               qpos, qvel, limit)
-                if r:
-                    if r == 1:
-                        diverged_at = k
-                        break
+                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
+                                  RW, qpos, qvel, limit, counters)
+            if code:
+                if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
                                      "was not advanced)")
-            act(L, k, idx, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
+                diverged_at = k
+                break
+            code = act(L, k, idx, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
+            if code:
+                diverged_at = k
+                break
             if n_sub == 1:
                 step(m, d)
             else:
@@ -395,7 +511,7 @@ class Simulation:
         col["saturated"] = col["saturated"] != 0.0
         col["contact_force"] = col["contact_force"][:, 0]
         col["mocap_pos"] = col["mocap_pos"].reshape(n, nmoc, 3)
-        return col, diverged_at
+        return col, diverged_at, code
 
     def robot_xml(self) -> str:
         """The scene with its props as one self-contained MJCF string, so a log can be replayed.
@@ -420,6 +536,19 @@ _LOG_KEYS = ("q", "qd", "plan_y", "plan_yd", "plan_ydd", "phase_r", "phase_s", "
 _FORCE = np.zeros(6)
 
 
+@contextlib.contextmanager
+def _captured_mujoco_warnings() -> Iterator[list[str]]:
+    """Collect MuJoCo's warning texts in a list instead of MUJOCO_LOG.TXT in the working
+    directory (its default handler); the previous handler comes back afterwards."""
+    texts: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: texts.append(str(msg).strip()))
+    try:
+        yield texts
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 def _contact_normal_force(m: mujoco.MjModel, d: mujoco.MjData) -> float:
     """Sum of the normal forces of all active contacts [N]."""
     total = 0.0
@@ -442,10 +571,13 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
     cb = _progress_bar(scenario.name) if progress is True else (progress or None)
     t0 = time.perf_counter()
     result = sim.run(progress=cb)
-    result.meta["wall_time_s"] = time.perf_counter() - t0
-    result.metrics = compute_metrics(result, sim)
+    wall = time.perf_counter() - t0
+    result.meta["wall_time_s"] = wall
+    result.metrics = compute_metrics(result.log, result.meta)
     for addon in sim.addons:
         result.metrics.update(addon.metrics(sim, result))
+    result.metrics["timing"] = {"wall_time_s": wall, "real_time_factor":
+                                float(result.log["t"][-1] / wall) if wall else None}
     return result
 
 

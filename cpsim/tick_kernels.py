@@ -26,42 +26,54 @@ from cpsim.policy import kernels as _pk
 I_Q, I_QD, I_Y, I_YD, I_YDD, I_R, I_S, I_FED, I_GOAL, I_TAU, I_SAT, I_CON, I_MOC, I_END, \
     I_ACT = range(15)
 N_I = 15
+_INF = float("inf")
 #: Rows of the runner's work buffer ``RW`` (n_joints wide): actuator strength, goal, gear.
 RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
+#: Return codes of the tick kernels: why a tick ended the run (see ``cpsim.runner.CAUSES``).
+OK, BAD_STATE, BAD_FED, BAD_PLAN, BAD_TORQUE, MJ_WARNING = range(6)
 
 
 @njit(cache=True, inline="always")
-def _sense(L, k, qpos, qvel, idx, nd, limit):
-    """Log q, q_dot and fed = q[driven] at row k; 1 when q_dot is not finite or too fast."""
+def _sense(L, k, qpos, qvel, idx, nd, limit, warnings):
+    """Log q, q_dot and fed = q[driven] at row k. MJ_WARNING when a MuJoCo warning counter
+    rose during the last physics step, BAD_STATE when q or q_dot is not finite or too large."""
+    for i in range(warnings.shape[0]):
+        if warnings[i] != 0:
+            return MJ_WARNING
     nj = qpos.shape[0]
     oq, oqd, of = idx[I_Q] + k * nj, idx[I_QD] + k * nj, idx[I_FED] + k * nd
     bad = 0
     for i in range(nj):
-        L[oq + i] = qpos[i]
+        x = qpos[i]
+        L[oq + i] = x
         v = qvel[i]
         L[oqd + i] = v
-        if not abs(v) < limit:  # NaN fails too
+        if not (abs(v) < limit and abs(x) < limit):  # NaN fails too
             bad = 1
     if bad:
-        return 1
+        return BAD_STATE
     for j in range(nd):
         L[of + j] = qpos[idx[N_I + j]]
     return 0
 
 
 @njit(cache=True, inline="always")
-def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
+def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit):
     """Step the policy from the fed row of L (k > 0), log plan, phase and goal, and write the
-    controller's desired vectors and reference acceleration into CB. 1 when fed is not finite."""
+    controller's desired vectors and reference acceleration into CB. BAD_FED when fed is not
+    finite, BAD_PLAN when the plan is not finite or its angle beyond ``limit``."""
     kd = k * nd
     of = idx[I_FED] + kd
     if k > 0:
         if _pk.step_numba(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
-            return 1
+            return BAD_FED
     oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
     o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
+    bad = 0
     for j in range(nd):
         y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
+        if not (abs(y) < limit and abs(yd) < _INF and abs(ydd) < _INF):
+            bad = 1
         L[oy + j] = y
         L[oyd + j] = yd
         L[oydd + j] = ydd
@@ -77,44 +89,49 @@ def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
         CB[_ctl.R_Y, i] = y
         CB[_ctl.R_YD, i] = yd
         CB[_ctl.R_YDD, i] = ydd
+    if bad:  # the row is logged, so the log shows the bad plan
+        return BAD_PLAN
     nj = CB.shape[1]
     oq, oqd = idx[I_Q] + k * nj, idx[I_QD] + k * nj
     for i in range(nj):
         CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
                            + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
                            + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
-    return 0
+    return OK
 
 
 @njit(cache=True)
-def tick_sense(L, k, qpos, qvel, idx, nd, limit):
+def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
     """Sensing only (ticks with hooks in Python between sensing and the policy)."""
-    return _sense(L, k, qpos, qvel, idx, nd, limit)
+    return _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
 
 
 @njit(cache=True)
-def tick_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
+def tick_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit):
     """Policy and reference acceleration only (after Python hooks); see :func:`_plan`."""
-    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW)
+    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
 
 
 @njit(cache=True)
 def tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, qpos,
-                     qvel, limit):
-    """Sensing, policy and reference acceleration in one call: 1 diverged, 2 fed not finite."""
-    if _sense(L, k, qpos, qvel, idx, nd, limit):
-        return 1
-    if _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW):
-        return 2
-    return 0
+                     qvel, limit, warnings):
+    """Sensing, policy and reference acceleration in one call; a return code (OK, ...)."""
+    r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
+    if r:
+        return r
+    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
 
 
 @njit(cache=True)
 def tick_act(L, k, idx, CB, sat, tau_raw, RW, ctrl, mocap):
     """Damping, clipping (as ``ComputedTorqueController.compute``), weakness, the log of tau,
-    saturation and mocap positions, and ctrl = tau[act_joint] / gear."""
+    saturation and mocap positions, and ctrl = tau[act_joint] / gear. BAD_TORQUE (and nothing
+    written to ctrl) when the inverse dynamics gave a torque that is not finite."""
     nj = tau_raw.shape[0]
     oqd, ot, osat = idx[I_QD] + k * nj, idx[I_TAU] + k * nj, idx[I_SAT] + k * nj
+    for i in range(nj):
+        if not abs(tau_raw[i]) < _INF:
+            return BAD_TORQUE
     for i in range(nj):
         t = tau_raw[i] + CB[_ctl.R_DAMP, i] * L[oqd + i]
         tau_raw[i] = t
@@ -137,6 +154,7 @@ def tick_act(L, k, idx, CB, sat, tau_raw, RW, ctrl, mocap):
     for b in range(mocap.shape[0]):
         for x in range(3):
             L[om + 3 * b + x] = mocap[b, x]
+    return OK
 
 
 

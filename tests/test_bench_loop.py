@@ -48,18 +48,38 @@ def _assert_same_log(a, b):
     ("push", 1.5), ("two_arms", 1.0),
 ])
 def test_fused_kernels_give_the_reference_log_bit_for_bit(name, duration):
-    sc = load_scenario(name, {"run.duration_s": duration})
+    over = {"run.duration_s": duration}
+    if name.startswith("sensor"):
+        # A fault that reaches the servo takes the reference path; one that reaches only the
+        # policy has the fused path to compare.
+        over["perturbation.0.affects"] = "policy"
+    sc = load_scenario(name, over)
     (fast, sim_f), (ref, sim_r) = _both(sc)
     _assert_same_log(fast, ref)
     np.testing.assert_array_equal(sim_f.last_fed, sim_r.last_fed)
 
 
-def test_fused_kernels_stop_at_the_same_tick_on_divergence():
-    sc = load_scenario("push", {"run.duration_s": 2.0, "perturbation.0.force_n": [0, 0, 1e6],
-                                "model.torque_scale": 10.0})
+@pytest.mark.parametrize("name, over, cause", [
+    # MuJoCo resets the state after a bad acceleration: its warning ends the run.
+    ("push", {"perturbation.0.force_n": [0, 1e12, 0]}, "MuJoCo warning: Nan, Inf or huge value "
+     "in QACC"),
+    # A push the strong servo cannot stop: the arm flies off faster than 1000 rad/s.
+    ("push", {"perturbation.0.force_n": [0, 0, 1e6], "model.torque_scale": 10.0},
+     "joint angle or speed not finite or beyond 1000"),
+    # h * alpha_py = 10, far outside RK4's stability region: the plan blows up at once.
+    ("reach", {"coupling.alpha_py": 1e4}, "plan not finite or beyond 1000 rad (coupling"),
+    # h * alpha_py = 3: just outside; the plan grows huge but stays finite for a while.
+    ("reach", {"coupling.alpha_py": 3000.0}, "plan not finite or beyond 1000 rad"),
+])
+def test_fused_kernels_stop_at_the_same_tick_on_divergence(name, over, cause):
+    sc = load_scenario(name, {"run.duration_s": 2.0, **over})
     (fast, _), (ref, _) = _both(sc)
     assert fast.meta["diverged"] and ref.meta["diverged"]
+    assert fast.meta["diverged_cause"].startswith(cause)
+    assert fast.meta["diverged_at_s"] < 1.0
     _assert_same_log(fast, ref)
+    # The run stops at the bad tick: nothing after it is logged as if it were healthy.
+    assert fast.log["t"][-1] == pytest.approx(fast.meta["diverged_at_s"])
 
 
 def test_dmp_policy_runs_on_the_fused_path_too():

@@ -145,6 +145,9 @@ PERTURBATION_KINDS: dict[str, dict[str, Field]] = {
         "dropout": Field("float", 0.0, doc="Probability per tick that the reading is lost "
                          "(the last one is held).", min=0.0, max=1.0),
         "joints": Field("strs", None, doc="Affected driven joints (default: all driven)."),
+        "affects": Field("str", "both", doc="Who reads the faulty sensor: the policy's "
+                         "coupling, the servo, or both (as on a robot).",
+                         choices=("both", "policy", "controller")),
     },
     "actuator": {
         "joints": Field("strs", REQUIRED, doc="Affected joints."),
