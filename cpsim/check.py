@@ -1,8 +1,8 @@
 """Regression checks: a run's metrics against its scenario's [expect] bounds and golden metrics.
 
 Golden files live in ``scenarios/golden/<name>.json`` and are rewritten with
-``cpsim check --update``. Each carries its tolerance: a metric regresses when it is worse than
-the golden value by more than ``abs + rel * |golden|``.
+``cpsim check --update``. Each carries its tolerance: a metric has changed when it differs from
+the golden value by more than ``abs + rel * |golden|``, in either direction.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from cpsim.scenario.schema import METRIC_DIRECTIONS
 #: Relative tolerance of golden comparisons.
 GOLDEN_REL = 0.05
 #: Absolute tolerance of golden comparisons, by unit suffix of the metric name (first match).
-GOLDEN_ABS = {"_rad_s": 0.01, "_rad": 2e-4, "_s": 0.01, "_nm": 0.5, "_m": 1e-3,
-              "_fraction": 0.01}
+GOLDEN_ABS = {"_rad_s3": 10.0, "_rad_s2": 0.05, "_rad_s": 0.01, "_rad": 2e-4, "_s": 0.01,
+              "_nm2s": 1.0, "_nm": 0.5, "_n": 0.5, "_m": 1e-3, "_fraction": 0.01}
 REGENERATE = "cpsim check --update"
 
 
@@ -76,20 +76,19 @@ def golden_record(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def check_golden(metrics: dict[str, Any], golden: dict[str, Any]) -> list[Finding]:
+    """Every golden metric, two-sided: a value that moved beyond its tolerance in either
+    direction is a changed behaviour (better or worse: rewrite the golden and say why)."""
     rel = golden["tolerance"]["rel"]
     out = []
     for name, ref in golden["metrics"].items():
         v = metrics.get(name)
-        if METRIC_DIRECTIONS.get(name) == "equal":
-            out.append(Finding(name, v, f"== {ref}", v == ref, "golden"))
+        if METRIC_DIRECTIONS.get(name) == "equal" or ref is None or isinstance(ref, bool):
+            shown = "null" if ref is None else ref
+            out.append(Finding(name, v, f"== {shown} (golden)", v == ref, "golden"))
             continue
-        if ref is None:
-            # e.g. time_to_goal_s was never reached before: any value is no worse.
-            out.append(Finding(name, v, "null", True, "golden"))
-            continue
-        limit = ref + golden["tolerance"]["abs"].get(name, 0.0) + rel * abs(ref)
-        ok = v is not None and v <= limit
-        out.append(Finding(name, v, f"<= {limit:.4g} (golden {ref:.4g})", ok, "golden"))
+        tol = golden["tolerance"]["abs"].get(name, 0.0) + rel * abs(ref)
+        ok = v is not None and abs(v - ref) <= tol
+        out.append(Finding(name, v, f"within {ref:.4g} +- {tol:.3g} (golden)", ok, "golden"))
     return out
 
 

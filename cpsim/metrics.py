@@ -80,6 +80,10 @@ def compute_metrics(log: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[st
     acc = np.diff(log["qd"][:, didx], axis=0) / dt
     top["peak_acc_rad_s2"] = _max_abs(acc)
     top["effort_nm2s"] = float(np.sum(tau ** 2) * dt)
+    # What the perturbation did to the scene: goal changes on line, time in contact.
+    top["goal_changes"] = int(np.count_nonzero((goal[1:] != goal[:-1]).any(axis=1)))
+    top["contact_time_s"] = float(np.count_nonzero(log["contact_force"] > 0.0) * dt)
+    top["peak_contact_force_n"] = float(log["contact_force"].max(initial=0.0))
 
     # After the last windowed perturbation ends (e.g. a release): the overshoot past the final
     # goal, in the direction of the remaining movement, and how the arm behaves.

@@ -84,6 +84,11 @@ def render_markdown() -> str:
     out += ["## `[expect]`", "",
             "Bounds on metrics for `cpsim check`: `metric = { min = X, max = Y }` (either or "
             "both), or `diverged = false`. Metrics that may be bounded:", ""]
-    out += [f"- `{m}` ({'lower is better' if d == 'lower' else 'must match'})"
-            for m, d in METRIC_DIRECTIONS.items()]
+    meaning = {"lower": "lower is better", "equal": "must match",
+               "effect": "a perturbation's effect: neither better nor worse"}
+    out += [f"- `{m}` ({meaning[d]})" for m, d in METRIC_DIRECTIONS.items()]
+    out += ["", "Golden files (`scenarios/golden/`) keep every metric above; `cpsim check` "
+            "fails when one moved beyond its tolerance in either direction. Bound the "
+            "metrics that define a scenario's effect from both sides in `[expect]`, so that a "
+            "perturbation that vanishes, weakens or moves fails the check."]
     return "\n".join(out) + "\n"

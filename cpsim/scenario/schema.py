@@ -170,19 +170,33 @@ TABLES: dict[str, dict[str, Field]] = {
 #: ``cpsim.runner.Addon``). A module that adds one registers its fields here.
 EXTRA_TABLES: dict[str, dict[str, Field]] = {}
 
-#: Metrics that [expect] may bound, with the direction in which they get better.
+#: Metrics that [expect] may bound and golden files keep, with the direction in which they
+#: get better ("equal": neither; "effect": a perturbation's intended effect, e.g. the delay of
+#: a held plan, which is neither good nor bad). Golden checks are two-sided whatever the
+#: direction: a metric that moved beyond its tolerance either way is a changed behaviour.
 METRIC_DIRECTIONS: dict[str, str] = {
     "tracking_rms_rad": "lower",
     "tracking_max_rad": "lower",
     "goal_error_rad": "lower",
+    "goal_reached": "equal",
     "time_to_goal_s": "lower",
+    "deviation_rms_rad": "lower",
+    "deviation_max_rad": "lower",
+    "hand_path_deviation_m": "lower",
     "peak_torque_nm": "lower",
     "torque_rms_nm": "lower",
+    "effort_nm2s": "lower",
     "saturation_fraction": "lower",
-    "phase_delay_s": "lower",
+    "peak_plan_acc_rad_s2": "lower",
+    "peak_acc_rad_s2": "lower",
+    "phase_delay_s": "effect",
     "hand_final_error_m": "lower",
     "overshoot_rad": "lower",
     "post_release_tracking_max_rad": "lower",
     "post_release_peak_speed_rad_s": "lower",
+    "post_release_peak_jerk_rad_s3": "lower",
+    "goal_changes": "equal",
+    "contact_time_s": "effect",
+    "peak_contact_force_n": "effect",
     "diverged": "equal",
 }

@@ -1,0 +1,93 @@
+"""Mutation tests of the regression checks: a scenario changed a little must fail `cpsim check`.
+
+Each mutation edits a copy of a shipped scenario file (a text substitution, as a careless edit
+would) and runs `cpsim check` on it. A check that still passed would not notice a perturbation
+that vanished, weakened or moved. The unmutated copies pass, so the failures are the mutations'.
+Every mutation must be caught by the scenario's own two-sided [expect] bounds, not only by the
+golden file (which changes whenever anything does).
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from cpsim.cli import main
+from cpsim.scenario import scenarios_dir
+
+#: (scenario, what the mutation does, old text, new text). The old text must occur once.
+MUTATIONS = [
+    ("hold", "hold window after the reach",
+     "start_s = 0.6\nstop_s = 1.4", "start_s = 4.0\nstop_s = 4.2"),
+    ("hold_open_loop", "hold window after the reach",
+     "start_s = 0.6\nstop_s = 1.4", "start_s = 4.0\nstop_s = 4.2"),
+    ("push", "push force x 0.5",
+     "force_n = [0.0, 100.0, 100.0]", "force_n = [0.0, 50.0, 50.0]"),
+    ("sensor_noise", "noise x 1e-6", "noise_rad = 0.01", "noise_rad = 1e-8"),
+    ("sensor_delay", "delay 0 (refused at load: a fault with no effect)",
+     "delay_s = 0.05", "delay_s = 0.0"),
+    ("sensor_delay", "delay 1 ms", "delay_s = 0.05", "delay_s = 0.001"),
+    ("mass_mismatch", "mass_scale = 1", "mass_scale = 1.1", "mass_scale = 1.0"),
+    ("weak_actuator", "weak actuator at full strength",
+     "torque_limit_nm = 7.0", "torque_limit_nm = 150.0"),
+    ("goal_switch", "goal switch removed", '[[perturbation]]\nkind = "goal_switch"\n'
+     'label = "new target"\nstart_s = 0.8\ntarget = [20, 20]\n', ""),
+    ("obstacle", "obstacle moved away",
+     "pos_m = [0.36, -0.20, 1.10]", "pos_m = [0.36, -0.60, 1.10]"),
+    ("reach", "a different target", "target = [0, 0]", "target = [20, 0]"),
+    ("reach", "a softer servo", "[policy]", "[control]\nomega_n = 25.0\n\n[policy]"),
+    ("two_arms", "one arm only", 'arms = ["right", "left"]', 'arms = ["right"]'),
+]
+
+
+def _copy(tmp_path, name, old=None, new=None):
+    src = (scenarios_dir() / f"{name}.toml").read_text()
+    if old is not None:
+        assert src.count(old) == 1, f"{name}.toml no longer contains {old!r} once"
+        src = src.replace(old, new)
+    path = tmp_path / f"{name}.toml"  # same stem: the shipped golden file applies
+    path.write_text(src)
+    return path
+
+
+def test_every_perturbation_kind_of_the_shipped_scenarios_is_mutated():
+    kinds = {"hold", "push", "sensor", "obstacle", "goal_switch", "actuator"}
+    text = {n: (scenarios_dir() / f"{n}.toml").read_text() for n, *_ in MUTATIONS}
+    assert all(any(f'kind = "{k}"' in t for t in text.values()) for k in kinds)
+
+
+@pytest.mark.parametrize("name, what, old, new", MUTATIONS,
+                         ids=[f"{m[0]}: {m[1]}" for m in MUTATIONS])
+def test_check_fails_a_mutated_scenario(tmp_path, capsys, name, what, old, new):
+    path = _copy(tmp_path, name, old, new)
+    rc = main(["check", str(path)])
+    out, err = capsys.readouterr()
+    assert rc != 0, f"{what}: cpsim check still passes\n{out}"
+    if rc == 2:  # refused at load, with its one-line reason
+        assert err.startswith("cpsim: error: ") and err.count("\n") == 1, err
+    else:
+        assert rc == 1
+        assert "    expect: " in out, f"{what}: only the golden file noticed\n{out}"
+
+
+@pytest.mark.parametrize("name", sorted({m[0] for m in MUTATIONS}))
+def test_check_passes_the_unmutated_copy(tmp_path, capsys, name):
+    path = _copy(tmp_path, name)
+    rc = main(["check", str(path)])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+
+
+def test_golden_checks_are_two_sided(tmp_path):
+    """A metric far *better* than its golden value fails too: behaviour changed."""
+    from cpsim.check import check_golden, golden_record
+
+    golden = golden_record({"peak_torque_nm": 60.0, "phase_delay_s": 0.5, "diverged": False})
+    ok = {f.metric: f.ok for f in check_golden(
+        {"peak_torque_nm": 61.0, "phase_delay_s": 0.5, "diverged": False}, golden)}
+    assert all(ok.values())
+    bad = {f.metric: f.ok for f in check_golden(
+        {"peak_torque_nm": 20.0, "phase_delay_s": 0.0, "diverged": False}, golden)}
+    assert bad == {"peak_torque_nm": False, "phase_delay_s": False, "diverged": True}
+    shutil.rmtree(tmp_path)
