@@ -366,7 +366,7 @@ class Simulation:
         counters = d.warning.number
         for k in range(n):
             if counters.any():  # the last physics step raised a MuJoCo warning
-                diverged_at, code = k, MJ_WARNING
+                diverged_at, code = k - 1, MJ_WARNING  # the tick whose step failed
                 break
             q = d.qpos[qadr]
             qd = d.qvel[dadr]
@@ -465,7 +465,7 @@ class Simulation:
             if split or k in hook_ticks:
                 code = sense(L, k, qpos, qvel, idx, nd, limit, counters)
                 if code:
-                    diverged_at = k
+                    diverged_at = k - 1 if code == MJ_WARNING else k
                     break
                 self.last_fed = fed_log[k - 1] if k > 0 else self.last_fed
                 for kind_ in stops.get(k, ()):
@@ -490,7 +490,9 @@ class Simulation:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
                                      "was not advanced)")
-                diverged_at = k
+                # After a warning the state is MuJoCo's reset: the tick whose step failed is
+                # the last one logged.
+                diverged_at = k - 1 if code == MJ_WARNING else k
                 break
             code = act(L, k, idx, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
             if code:

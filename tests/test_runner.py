@@ -32,18 +32,34 @@ def test_same_scenario_and_seed_give_a_bit_identical_log():
 
 
 def test_coupling_lowers_torque_and_the_jump_on_release(holds):
+    """Judged on what the coupling cannot move: torque, effort, speed and jerk after release,
+    the hand's distance from the nominal path. Not on plan - arm (tracking_*), which coupling
+    lowers by construction."""
     on, off = (h.metrics for h in holds)
-    # Measured on mujoco 4.0.1 / pin 4.1.0: peak torque 62 vs 150 N m (saturated), the gap
-    # between plan and arm just after release 0.037 vs 0.80 rad, the fastest joint just after
-    # release 1.3 vs 14 rad/s.
+    # Measured on mujoco 4.0.1 / pin 4.1.0: peak torque 61 vs 150 N m (saturated), effort
+    # 3.4e3 vs 3.8e4 N^2 m^2 s, fastest joint after release 1.25 vs 14.5 rad/s, its jerk 9.0e3
+    # vs 6.7e5 rad/s^3, hand path 26 vs 158 mm from the nominal path.
     assert on["peak_torque_nm"] / off["peak_torque_nm"] < 0.5
-    assert on["torque_rms_nm"] / off["torque_rms_nm"] < 0.5
-    assert on["post_release_tracking_max_rad"] / off["post_release_tracking_max_rad"] < 0.05
+    assert on["effort_nm2s"] / off["effort_nm2s"] < 0.15
     assert on["post_release_peak_speed_rad_s"] / off["post_release_peak_speed_rad_s"] < 0.15
+    assert on["post_release_peak_jerk_rad_s3"] / off["post_release_peak_jerk_rad_s3"] < 0.05
+    assert on["hand_path_deviation_m"] / off["hand_path_deviation_m"] < 0.25
     assert off["saturation_fraction"] > 0.05 and on["saturation_fraction"] == 0.0
     # The overshoot past the goal is the policy's own small overshoot in both (about 0.025 rad):
     # releasing the open-loop arm does not push it further past the goal.
     assert on["overshoot_rad"] < 0.05 and off["overshoot_rad"] < 0.05
+
+
+def test_what_coupling_costs_is_reported_too(holds):
+    """The plainly bad side: the coupled arm waits, so it reaches the goal later and, at the
+    same time, is further from the nominal plan; and plan - arm would flatter it."""
+    on, off = (h.metrics for h in holds)
+    # Measured: goal reached at 3.81 vs 3.07 s; deviation at the same time max 0.90 vs 0.80
+    # rad; tracking rms (plan - arm) 0.0084 vs 0.137 rad.
+    assert on["time_to_goal_s"] - off["time_to_goal_s"] > 0.5
+    assert on["deviation_max_rad"] > off["deviation_max_rad"]
+    assert on["deviation_rms_rad"] > 0.5 * off["deviation_rms_rad"]
+    assert on["tracking_rms_rad"] < 0.1 * off["tracking_rms_rad"]  # why it cannot judge
 
 
 def test_coupling_halts_the_plan_while_held_and_resumes_it(holds):

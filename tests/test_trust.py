@@ -1,0 +1,169 @@
+"""Trustworthy measurement: the nominal plan, fair metrics, divergence, warnings, sensor faults
+that reach the servo, and the physics of the hold anchor and of model variations."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import mujoco
+import numpy as np
+import pytest
+
+from cpsim import constants
+from cpsim.cli import main
+from cpsim.metrics import compute_metrics, path_deviation
+from cpsim.robot import load_robot
+from cpsim.runner import Simulation, load_log, run
+from cpsim.scenario import load_scenario
+
+
+def _driven_q(res):
+    return res.log["q"][:, [res.meta["joints"].index(j) for j in res.meta["driven"]]]
+
+
+def test_nominal_plan_is_the_plan_of_an_unperturbed_uncoupled_run():
+    # Bit for bit: the same policy, the same goal schedule (one switch), no coupling.
+    res = run(load_scenario("goal_switch", {"run.duration_s": 2.0}), coupling=False)
+    assert np.array_equal(res.log["nominal_y"], res.log["plan_y"])
+    assert np.array_equal(res.log["nominal_r"], res.log["phase_r"])
+    assert res.metrics["goal_changes"] == 1
+    # Then deviation is the servo's error, and the hand follows the nominal path to 10 um.
+    assert res.metrics["deviation_max_rad"] == pytest.approx(res.metrics["tracking_max_rad"])
+    assert res.metrics["hand_path_deviation_m"] < 1e-5
+
+
+def test_fair_metrics_are_not_lowered_by_the_coupling_they_judge():
+    # weak_actuator: coupling lowers plan - arm tenfold (0.0089 vs 0.058 rad) by moving the
+    # plan, but the arm is no closer to the nominal plan (0.074 vs 0.058 rad) and reaches the
+    # goal later (4.60 vs 3.07 s).
+    sc = load_scenario("weak_actuator")
+    on, off = run(sc).metrics, run(sc, coupling=False).metrics
+    assert on["tracking_rms_rad"] < 0.2 * off["tracking_rms_rad"]
+    assert on["deviation_rms_rad"] > off["deviation_rms_rad"]
+    assert on["time_to_goal_s"] > off["time_to_goal_s"] + 1.0
+    # ...and where coupling does win, the physics says so: torque stays under the limit.
+    assert on["peak_torque_nm"] < 0.1 * off["peak_torque_nm"]
+
+
+def test_metrics_are_a_function_of_the_saved_log(tmp_path):
+    out = tmp_path / "hold"
+    assert main(["run", "hold", "--out", str(out), "--set", "run.duration_s=2.0"]) == 0
+    saved = json.loads((out / "metrics.json").read_text())
+    log = load_log(out / "log.npz")
+    again = json.loads(json.dumps(compute_metrics(log.log, log.meta)))
+    saved.pop("timing")
+    assert again == saved
+
+
+def test_mujoco_instability_is_a_diverged_run_with_its_cause(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "push"
+    rc = main(["run", "push", "--out", str(out), "--set", "perturbation.0.force_n=[0,1e12,0]"])
+    assert rc == 1
+    assert "DIVERGED at 0.700 s: MuJoCo warning: Nan, Inf or huge value in QACC" in \
+        capsys.readouterr().out
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()  # the warning went into the log's meta
+    m = json.loads((out / "metrics.json").read_text(), parse_constant=_no_nan)
+    assert m["diverged"] and m["diverged_at_s"] == pytest.approx(0.700)
+    assert m["mujoco_warnings"] == {"mjWARN_BADQACC": 1}
+    log = load_log(out / "log.npz")
+    assert "QACC" in log.meta["mujoco_messages"][0]
+    # The reset state (q = 0 after the warning) is not in the log as if it were the arm's.
+    assert np.abs(np.diff(_driven_q(log), axis=0)).max() < 0.05
+
+
+def _no_nan(name):
+    raise AssertionError(f"metrics.json holds {name}: not strict JSON")
+
+
+def test_an_unstable_coupling_gain_is_a_diverged_run_with_strict_json(tmp_path, capsys):
+    out = tmp_path / "reach"
+    rc = main(["run", "reach", "--out", str(out), "--set", "run.duration_s=1",
+               "--set", "coupling.alpha_py=1e4"])
+    assert rc == 1
+    m = json.loads((out / "metrics.json").read_text(), parse_constant=_no_nan)
+    assert m["diverged"] and m["diverged_at_s"] < 0.01
+    assert m["diverged_cause"].startswith("plan not finite or beyond 1000 rad")
+    assert "coupling.alpha_py / run.control_hz = 10" in m["diverged_cause"]
+
+
+def test_a_healthy_run_draws_no_warning():
+    res = run(load_scenario("hold", {"run.duration_s": 1.6}))
+    assert not res.meta["diverged"] and res.meta["mujoco_warnings"] == {}
+    assert mujoco.get_mju_user_warning() is None  # the default handler is back
+
+
+def test_sensor_faults_reach_the_servo_unless_told_otherwise():
+    base = {"run.duration_s": 1.5}
+    reach = run(load_scenario("reach", base), coupling=False)
+    policy_only = run(load_scenario("sensor_noise", {**base, "perturbation.0.affects": "policy"}),
+                      coupling=False)
+    both = run(load_scenario("sensor_noise", base), coupling=False)
+    servo = run(load_scenario("sensor_noise", {**base, "perturbation.0.affects": "controller"}),
+                coupling=False)
+    # Noise read by the policy only does nothing without coupling: exactly the nominal reach.
+    assert np.array_equal(policy_only.log["q"], reach.log["q"])
+    # Read by the servo it costs torque and moves the arm (Kp x 0.01 rad = 25 N m of noise).
+    for res in (both, servo):
+        assert res.metrics["deviation_rms_rad"] > 50 * reach.metrics["deviation_rms_rad"]
+        assert res.metrics["effort_nm2s"] > 2 * reach.metrics["effort_nm2s"]
+    # The same random stream whoever reads it: the servo sees the same faulty readings.
+    assert np.array_equal(both.log["q"], servo.log["q"])
+
+
+def test_hold_anchor_is_placed_at_the_current_hand_pose():
+    sc = load_scenario("hold", {"run.duration_s": 0.7, "perturbation.0.stop_s": 0.7})
+    sim = Simulation(sc)
+    res = sim.run()
+    k0 = int(round(0.6 / res.meta["dt"]))
+    m, d = sim.model, mujoco.MjData(sim.model)
+    d.qpos[sim.robot.qpos_adr] = res.log["q"][k0]
+    mujoco.mj_kinematics(m, d)
+    site = d.site_xpos[m.site("r_palm_site").id]
+    anchor = res.log["mocap_pos"][k0, 0]
+    # Before the fix the anchor was where the site was one step earlier: 0.62 mm off.
+    assert np.linalg.norm(anchor - site) < 1e-12
+
+
+def test_model_variations_change_the_robot_only_and_update_derived_constants():
+    sc = load_scenario("obstacle", {"run.duration_s": 0.1, "perturbation.0.stop_s": 0.1,
+                                    "model.mass_scale": 1.5,
+                                    "model.armature": 0.02, "model.damping_scale": 2.0})
+    sim = Simulation(sc)
+    nominal = load_robot().mj_model
+    m = sim.model
+    robot = [b for b in range(m.nbody)
+             if m.body_rootid[b] == m.body_rootid[m.body(constants.PELVIS).id]]
+    box = m.body("cpsim_box_body").id  # the obstacle labelled "box"
+    assert box not in robot and m.body_mass[box] > 0
+    for b in robot:
+        name = m.body(b).name
+        assert m.body_mass[b] == pytest.approx(1.5 * nominal.body(name).mass[0])
+    # the prop keeps its own mass; mj_setConst recomputed the subtree masses
+    spec_mass = mujoco.MjSpec.from_string(sim.robot_xml()).compile().body_mass[box]
+    assert m.body_mass[box] == pytest.approx(spec_mass)
+    pelvis = m.body(constants.PELVIS).id
+    assert m.body_subtreemass[pelvis] == pytest.approx(m.body_mass[robot].sum())
+    dofs = sim.robot.dof_adr
+    assert np.allclose(m.dof_armature[dofs], nominal.dof_armature[dofs] + 0.02)
+    assert np.allclose(m.dof_damping[dofs], 2.0 * nominal.dof_damping[dofs])
+
+
+def test_path_deviation_is_the_distance_to_the_polyline():
+    ref = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0]])
+    pts = np.array([[0.5, 0.2, 0], [1.3, 0.5, 0], [1, 1, 0.1], [0.0, 0, 0]])
+    assert path_deviation(pts, ref) == pytest.approx(0.3)
+    # independent of time: the same path walked at another pace deviates by nothing
+    fine = np.column_stack([np.linspace(0, 1, 7) ** 2, np.zeros(7), np.zeros(7)])
+    assert path_deviation(fine, ref) == 0.0
+    assert path_deviation(pts[:0], ref) is None
+
+
+def test_metrics_json_is_strict_when_values_do_not_exist(tmp_path):
+    out = tmp_path / "short"
+    assert main(["run", "reach", "--out", str(out), "--set", "run.duration_s=0.3"]) == 0
+    m = json.loads((out / "metrics.json").read_text(), parse_constant=_no_nan)
+    assert m["time_to_goal_s"] is None and m["goal_reached"] is False
+    assert m["post_release_peak_speed_rad_s"] is None
+    assert os.path.getsize(out / "metrics.json") > 0
