@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -47,7 +48,7 @@ def _overrides(items: Sequence[str]) -> dict[str, Any]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from cpsim.outputs import write_run
+    from cpsim.outputs import check_out_dir, write_run
     from cpsim.runner import run
     from cpsim.scenario import load_scenario
 
@@ -56,8 +57,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["run.seed"] = args.seed
     scenario = load_scenario(args.scenario, overrides)
     video_opts = _video_options(args) if args.video else None
-    result = run(scenario, coupling=False if args.no_coupling else None, progress=True)
+    # The name cannot leave out/ (load_scenario checks it); a bad --out is refused now, not
+    # after the simulation.
     out = Path(args.out) if args.out else OUT_ROOT / scenario.name
+    check_out_dir(out)
+    result = run(scenario, coupling=False if args.no_coupling else None, progress=True)
 
     def extra(tmp: Path) -> None:
         if video_opts is not None:
@@ -145,18 +149,30 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
     from cpsim.demo_io import read_demo
     from cpsim.errors import InputError
+    from cpsim.limits import MAX_BASIS, MAX_SAMPLES, check_count
+    from cpsim.outputs import atomic_file, check_out_file
     from cpsim.policy import fit
 
+    check_count("--n-basis", args.n_basis, MAX_BASIS, "the scenario maximum of policy.n_basis")
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        raise InputError(f"--dt {args.dt:g}: allowed: a step > 0 s")
+    check_out_file(args.out)
     t, y, joints = read_demo(args.demo)
+    duration = float(t[-1] - t[0]) if len(t) else 0.0
+    # The report's rollout: refuse an absurd number of steps before allocating them.
+    if math.isfinite(duration):  # (a NaN time is the fit's to report)
+        check_count(f"{args.demo}: --dt {args.dt:g} over the demo's {duration:g} s: steps",
+                    duration / args.dt, MAX_SAMPLES, "raise --dt, or shorten the demo")
     try:
         pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
     except InputError as e:
         raise InputError(f"{args.demo}: {e}") from None
-    ro = pol.rollout(dt=args.dt, duration=float(t[-1] - t[0]))
+    ro = pol.rollout(dt=args.dt, duration=duration)
     yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
     rng = np.ptp(y, axis=0)
     nrmse = np.sqrt(np.mean((yi - y) ** 2, axis=0)) / np.where(rng > 0, rng, 1.0)
-    pol.save(args.out)
+    with atomic_file(args.out) as tmp:
+        pol.save(tmp)
     names = joints or [f"dof{i}" for i in range(y.shape[1])]
     print(f"wrote {args.out}: {pol.kind}, {pol.n_dof} DOF x {pol.n_basis} basis ({args.method})")
     for n, e in zip(names, nrmse, strict=True):
@@ -165,11 +181,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
+    from cpsim.outputs import check_out_file
     from cpsim.render.video import render_video
     from cpsim.runner import load_log
 
     opts = _video_options(args)
     opts.pop("name")
+    check_out_file(args.out)
     results = [load_log(p) for p in args.logs]
     if len(results) > 1 and not args.side_by_side:
         raise CpsimError("several logs need --side-by-side (or render them one at a time)")

@@ -111,7 +111,10 @@ def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, 
             if names is not None and list(names) != list(joints):
                 raise ScenarioError(f"{scenario.source}: policy.joints: got {joints}; allowed: "
                                     f"the demo's columns {names}")
-            policy = fit(t, y, **params)
+            try:
+                policy = fit(t, y, **params)
+            except InputError as e:  # the demo's defect: name its file
+                raise InputError(f"{pt['file']}: {e}") from None
         if policy.n_dof != len(joints):
             raise ScenarioError(f"{scenario.source}: policy.joints: got {len(joints)} joints; "
                                 f"allowed: {policy.n_dof}, the policy's DOFs")

@@ -13,7 +13,6 @@ The log is the product: metrics, plots and videos are made from it afterwards.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from collections.abc import Callable
@@ -459,18 +458,16 @@ def _progress_bar(name: str) -> Callable[[float], None]:
 
 
 def save_log(result: RunResult, path: Any) -> None:
-    """Write log.npz: the arrays plus the metadata as a JSON string under ``meta``."""
-    np.savez_compressed(path, meta=np.array(json.dumps(result.meta)), **result.log)
+    """Write log.npz (byte-identical for the same scenario and seed) and run.json beside it
+    (wall time, host: what differs between identical runs). See :mod:`cpsim.logfile`."""
+    from cpsim.logfile import save_log_file
+
+    save_log_file(path, result.log, result.meta)
 
 
 def load_log(path: Any) -> RunResult:
-    """Read a log.npz written by :func:`save_log`."""
-    from cpsim.errors import CpsimError
+    """Read a log.npz written by :func:`save_log`; CpsimError (one line) if it is not one."""
+    from cpsim.logfile import load_log_file
 
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            log = {k: z[k] for k in z.files if k != "meta"}
-    except (OSError, KeyError, ValueError) as e:
-        raise CpsimError(f"{path}: not a cpsim log.npz ({e})") from None
+    log, meta = load_log_file(path)
     return RunResult(log=log, meta=meta)

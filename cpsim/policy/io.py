@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from cpsim.errors import InputError, PolicyFileError
+from cpsim.limits import MAX_BASIS, MAX_DOF
 
 #: Version written by :func:`save_policy`; :func:`load_policy` accepts only known versions.
 FORMAT_VERSION = 1
@@ -45,6 +46,9 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
         raise PolicyFileError(
             f"{where}: n_dof and n_basis must be positive integers; got {n!r}, {N!r}"
         )
+    if N > MAX_BASIS or n > MAX_DOF:
+        raise PolicyFileError(f"{where}: n_dof {n}, n_basis {N}; allowed: at most {MAX_DOF} "
+                              f"DOF and {MAX_BASIS} basis functions")
 
     def arr(key: str, shape: tuple[int, ...], dtype: Any = float) -> np.ndarray:
         try:
@@ -84,19 +88,43 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
             alpha_pr_=data["alpha_pr"], integrator_=data.get("integrator", "rk4"),
             info=dict(data.get("info", {}) or {}), **kw,
         )
-    except InputError as exc:
-        raise PolicyFileError(f"{where}: {exc}") from exc
+    except (InputError, TypeError, ValueError) as exc:
+        # A value of the wrong type (a list for a scale, a string for a gain) fails in the
+        # constructor's arithmetic: still a defect of the file.
+        raise PolicyFileError(f"{where}: {' '.join(str(exc).split())}") from None
 
 
 def load_policy(path: Any) -> Any:
     """Read a policy file written by :meth:`Policy.save`; PolicyFileError if it is invalid."""
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
     except OSError as exc:
         raise PolicyFileError(f"{p}: cannot read policy file: {exc.strerror or exc}") from exc
     try:
-        data = json.loads(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise PolicyFileError(f"{p}: byte {exc.start} is not UTF-8 (0x{raw[exc.start]:02x}); "
+                              "allowed: a UTF-8 JSON policy file") from None
+    try:
+        data = json.loads(text, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as exc:
-        raise PolicyFileError(f"{p}: corrupt policy file (not valid JSON): {exc}") from exc
+        raise PolicyFileError(f"{p}: corrupt policy file (not valid JSON): {exc}") from None
+    except (_DuplicateKey, RecursionError) as exc:
+        raise PolicyFileError(f"{p}: corrupt policy file ({exc or 'nested too deep'}); "
+                              "allowed: a JSON object with each key once") from None
     return policy_from_dict(data, str(p))
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object whose keys are unique (json.loads would silently keep the last)."""
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise _DuplicateKey(f"key {k!r} given twice")
+        out[k] = v
+    return out

@@ -23,10 +23,16 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
+    from cpsim.outputs import check_writable
+
+    # An existing folder gets DIR/dataset.npz and .csv inside it, never DIR.npz beside it.
+    out = Path(args.out)
+    target = out / "dataset" if out.is_dir() else out
+    check_writable(target)
     show = _progress(time.perf_counter())
     show(f"making the reaching dataset (seed {args.seed})")
     ds = make_dataset(args.seed)
-    npz, csv = save_dataset(ds, args.out)
+    npz, csv = save_dataset(ds, target)
     show(f"wrote {npz} and {csv} ({len(ds.trials)} movements)")
     print(npz)
     print(csv)
@@ -113,7 +119,8 @@ def add_parser(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
     if name == "dataset":
         p.add_argument("--out", required=True,
-                       help="output file; writes <stem>.npz and <stem>.csv")
+                       help="output file; writes <stem>.npz and <stem>.csv (into a folder "
+                       "that exists: DIR/dataset.npz and DIR/dataset.csv)")
         p.set_defaults(func=cmd_dataset)
     elif name == "reproduce":
         p.add_argument("--out", required=True, help="output directory")

@@ -28,6 +28,17 @@ from cpsim.scenario.types import Perturbation, Scenario
 PHYSICS_DT_S = 0.001
 
 
+#: What a name that becomes an output folder (out/<name>) may be.
+NAME_ALLOWED = ("a name of one path component: no / or \\, not . or .., not starting with "
+                "a dot, no control characters, at most 100 characters")
+
+
+def is_safe_name(name: str) -> bool:
+    """Whether ``name`` can be the folder of a run under the output root and stay inside it."""
+    return (0 < len(name) <= 100 and not name.startswith(".") and "/" not in name
+            and "\\" not in name and name.isprintable())
+
+
 def format_value(value: Any) -> str:
     """A value as an error message shows it (TOML spelling of booleans, quoted strings)."""
     if isinstance(value, str):
@@ -236,13 +247,20 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None, 
 def read_toml(path: Path) -> dict[str, Any]:
     """Parse a TOML file; an unreadable or malformed file is a one-line ScenarioError."""
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except OSError as e:
         raise ScenarioError(f"{path}: cannot read the file ({e.strerror})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: byte {e.start} is not UTF-8 (0x{data[e.start]:02x}); "
+                            "allowed: a UTF-8 TOML file") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: nested too deep") from None
 
 
 def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
@@ -270,6 +288,8 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     tables = {name: chk.table(name, raw.get(name, {}), fields) for name, fields in TABLES.items()}
     run, policy = tables["run"], tables["policy"]
     run["name"] = run["name"] or default_name
+    if not is_safe_name(run["name"]):
+        raise chk.fail("run.name", run["name"], NAME_ALLOWED)
 
     period = 1.0 / run["control_hz"]
     n_sub = round(period / PHYSICS_DT_S)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import os
 import sys
 import time
@@ -14,6 +16,10 @@ from cpsim.errors import CpsimError
 
 #: Default folder of a sweep's outputs: out/sweeps/<sweep name>.
 OUT_ROOT = Path("out") / "sweeps"
+#: Every file a sweep's folder may hold.
+SWEEP_PRODUCTS = ("results.csv", "sweep.json", "summary.txt", "summary.png", "errors.txt")
+#: How long to wait for a --scheduler to answer [s] (Dask's own default is 30 s).
+CONNECT_TIMEOUT_S = 5.0
 
 
 def add_parser(sub: Any, name: str, help_: str) -> None:
@@ -29,6 +35,9 @@ def add_parser(sub: Any, name: str, help_: str) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="submit to this existing Dask scheduler (e.g. tcp://10.0.0.5:8786) "
                    "instead of starting a local cluster")
+    p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT_S,
+                   metavar="SECONDS", help="give up on a --scheduler that does not answer "
+                   f"within this many seconds (default {CONNECT_TIMEOUT_S:g})")
     p.add_argument("--serial", action="store_true", help="run in this process, no Dask")
     p.add_argument("--resume", action="store_true",
                    help="keep the rows in DIR/results.csv and run only the runs not recorded")
@@ -44,11 +53,11 @@ def _fmt_metric(v: Any) -> str:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from cpsim.sweep.execute import execute
+    from cpsim.outputs import check_out_dir
+    from cpsim.sweep.execute import dask_client
     from cpsim.sweep.plan import expand
     from cpsim.sweep.results import METRIC_COLUMNS, RESULTS_CSV, ResultsTable, columns
     from cpsim.sweep.spec import load_sweep
-    from cpsim.sweep.summary import text_summary, write_figure
 
     spec = load_sweep(args.sweep)
     summary = spec.summary
@@ -59,6 +68,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         summary = replace(summary, metric=args.metric)
     if args.workers is not None and args.workers < 0:
         raise CpsimError(f"--workers {args.workers}: allowed: an integer >= 0")
+    if not (math.isfinite(args.connect_timeout) and args.connect_timeout > 0):
+        raise CpsimError(f"--connect-timeout {args.connect_timeout:g}: allowed: seconds > 0")
     if args.serial and args.scheduler:
         raise CpsimError("--serial and --scheduler: allowed: one of them")
     runs = expand(spec)  # validates every run before any runs
@@ -69,13 +80,37 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 0
 
     out = Path(args.out) if args.out else OUT_ROOT / spec.name
+    # Nothing is written until the sweep can start: the folder is checked, the table only read,
+    # and the scheduler connected, before the first file is made.
+    check_out_dir(out, SWEEP_PRODUCTS)
     table = ResultsTable(out / RESULTS_CSV, columns([d.name for d in spec.dimensions]),
                          resume=args.resume)
-    _write_manifest(out / "sweep.json", spec, len(runs))
     todo = [r for r in runs if r.run_id not in table.recorded]
     skipped = len(runs) - len(todo)
     workers = 0 if args.serial else (args.workers if args.workers is not None
                                       else (os.cpu_count() or 1))
+    with contextlib.ExitStack() as stack:
+        client = None
+        if todo and (args.scheduler or workers > 0):
+            client = stack.enter_context(dask_client(workers, args.scheduler,
+                                                     timeout_s=args.connect_timeout))
+        return _sweep(args, spec, summary, out, table, runs, todo, skipped, workers, client)
+    raise AssertionError("unreachable")
+
+
+def _sweep(args: argparse.Namespace, spec: Any, summary: Any, out: Path, table: Any,
+           runs: list[Any], todo: list[Any], skipped: int, workers: int, client: Any) -> int:
+    from cpsim.sweep.execute import execute
+    from cpsim.sweep.results import RESULTS_CSV
+    from cpsim.sweep.summary import text_summary, write_figure
+
+    if not args.resume:  # a fresh sweep: no stale product of an abandoned one stays
+        for name in SWEEP_PRODUCTS:
+            (out / name).unlink(missing_ok=True)
+    table.start()
+    _write_manifest(out / "sweep.json", spec, len(runs))
+    for line in table.rerun:
+        print(f"{out / RESULTS_CSV}: {line}: dropped; the run is done again", file=sys.stderr)
     where = (f"scheduler {args.scheduler}" if args.scheduler else
              "this process (serial)" if workers == 0 else f"a local Dask cluster of {workers} "
              f"worker process{'es' if workers > 1 else ''}")
@@ -105,7 +140,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         if todo:
-            execute(todo, on_row, workers=workers, scheduler=args.scheduler)
+            execute(todo, on_row, workers=0, client=client)
     except KeyboardInterrupt:
         print(f"sweep {spec.name}: interrupted; {len(table.recorded)} rows are in "
               f"{out / RESULTS_CSV}; run again with --resume to finish", file=sys.stderr)

@@ -94,10 +94,12 @@ def run_serial(runs: Iterable[RunSpec], on_row: OnRow) -> None:
 
 
 @contextmanager
-def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]:
+def dask_client(workers: int = 2, scheduler: str | None = None,
+                timeout_s: float = 5.0) -> Iterator[Any]:
     """A Dask client: to ``scheduler`` if given, else to a new local cluster of worker processes.
 
-    The local cluster (and the client) are closed on exit, also on an interrupt.
+    A scheduler that does not answer within ``timeout_s`` is an error (Dask waits 30 s). The
+    local cluster (and the client) are closed on exit, also on an interrupt.
     """
     import logging
 
@@ -106,9 +108,12 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]
 
     if scheduler is not None:
         try:
-            client = Client(scheduler)
-        except (OSError, TimeoutError, ValueError) as e:
-            raise CpsimError(f"--scheduler {scheduler}: cannot connect ({_one_line(e)})") from None
+            with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout_s}s"}):
+                client = Client(scheduler, timeout=timeout_s)
+        except Exception as e:  # noqa: BLE001 - any failure to connect (a non-Dask peer can
+            # answer with garbage that Dask then fails to decode) means the sweep cannot start
+            raise CpsimError(f"--scheduler {scheduler}: cannot connect within {timeout_s:g} s "
+                             f"({_one_line(e)[:200]})") from None
         try:
             yield client
         finally:

@@ -8,7 +8,6 @@ Read with ``tomllib`` and validated once, at load. Every error is a
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from cpsim.errors import ScenarioError
+from cpsim.limits import MAX_RUNS
 from cpsim.scenario.load import format_value
 
 #: Column names a varied dimension may not take (they are columns of every row).
@@ -162,7 +162,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
 def sweep_from_dict(raw: dict[str, Any], *, source: str = "<sweep>",
                     base_dir: Path | None = None, default_name: str = "sweep") -> SweepSpec:
     """Validate an already parsed sweep table (``load_sweep`` without the file)."""
-    from cpsim.scenario.load import apply_overrides, resolve_scenario_path
+    from cpsim.scenario.load import (
+        NAME_ALLOWED,
+        apply_overrides,
+        is_safe_name,
+        read_toml,
+        resolve_scenario_path,
+    )
 
     chk = _Check(source)
     base_dir = base_dir or Path.cwd()
@@ -184,10 +190,12 @@ def sweep_from_dict(raw: dict[str, Any], *, source: str = "<sweep>",
         raise chk.fail("sweep.scenario", scen, "an existing scenario file or a shipped "
                        "scenario name (cpsim list)") from None
     try:
-        base = tomllib.loads(scenario_path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as e:
+        base = read_toml(scenario_path)
+    except ScenarioError as e:
         raise chk.fail("sweep.scenario", scen, f"a readable scenario file ({e})") from None
     name = chk.string("sweep.name", sw.get("name", default_name))
+    if not is_safe_name(name):
+        raise chk.fail("sweep.name", name, NAME_ALLOWED)
     description = sw.get("description", "")
     if not isinstance(description, str):
         raise chk.fail("sweep.description", description, "a string")
@@ -230,6 +238,12 @@ def sweep_from_dict(raw: dict[str, Any], *, source: str = "<sweep>",
             raise chk.fail(f"vary[{i}].name", d.name, "a name unique among the dimensions and "
                            "not one of " + ", ".join(RESERVED))
 
+    n_runs = len(seeds) * len(coupling) * math.prod(len(d.values) for d in dims)
+    if n_runs > MAX_RUNS:
+        sizes = " x ".join([*(str(len(d.values)) for d in dims), str(len(coupling)),
+                            str(len(seeds))])
+        raise ScenarioError(f"{source}: vary: {sizes} = {n_runs} runs; allowed: at most "
+                            f"{MAX_RUNS} runs in one sweep (split it into several)")
     summary = _summary(chk, raw.get("summary", {}), dims, coupling)
     return SweepSpec(name=name, description=description, source=source,
                      scenario_path=scenario_path, base=base, set=overrides,
@@ -254,8 +268,8 @@ def _seeds(chk: _Check, raw: Any) -> tuple[int, ...]:
     if raw is _MISSING:
         return (0,)
     if isinstance(raw, int) and not isinstance(raw, bool):
-        if raw < 1:
-            raise chk.fail("sweep.seeds", raw, allowed)
+        if not 1 <= raw <= MAX_RUNS:
+            raise chk.fail("sweep.seeds", raw, f"{allowed}; at most {MAX_RUNS} runs")
         return tuple(range(raw))
     if (not isinstance(raw, list) or not raw or len(set(raw)) != len(raw)
             or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw)):
@@ -312,6 +326,9 @@ def _dimension(chk: _Check, key: str, raw: dict[str, Any], rng: np.random.Genera
         start, stop = chk.number(f"{key}.grid.start", g["start"]), chk.number(
             f"{key}.grid.stop", g["stop"])
         num = chk.integer(f"{key}.grid.num", g["num"], 2)
+        if num > MAX_RUNS:
+            raise chk.fail(f"{key}.grid.num", num, f"an integer from 2 to {MAX_RUNS} (the most "
+                           "runs of a sweep)")
         if stop == start:
             raise chk.fail(f"{key}.grid.stop", g["stop"], f"a number other than start ({start:g})")
         values = tuple(_tidy(v) for v in np.linspace(start, stop, num))
@@ -325,6 +342,9 @@ def _dimension(chk: _Check, key: str, raw: dict[str, Any], rng: np.random.Genera
         low, high = chk.number(f"{key}.random.low", r["low"]), chk.number(
             f"{key}.random.high", r["high"])
         n = chk.integer(f"{key}.random.n", r["n"], 1)
+        if n > MAX_RUNS:
+            raise chk.fail(f"{key}.random.n", n, f"an integer from 1 to {MAX_RUNS} (the most "
+                           "runs of a sweep)")
         log = r.get("log", False)
         if not isinstance(log, bool):
             raise chk.fail(f"{key}.random.log", log, "true or false")
