@@ -6,10 +6,14 @@ pelvis is fixed to the world on a stand. Joint angles are in rad, lengths in m.
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
+#: The package's data: the robot models and the shipped scenarios (cpsim/data/ links to the
+#: repository's models/ and scenarios/; a wheel carries copies).
+DATA_DIR: Path = Path(str(resources.files("cpsim") / "data"))
 #: Folder of the robot model (Menagerie layout).
-MODEL_DIR: Path = Path(__file__).resolve().parent.parent / "models" / "db"
+MODEL_DIR: Path = DATA_DIR / "models" / "db"
 #: The robot alone; Pinocchio reads this file.
 DB_XML: Path = MODEL_DIR / "db.xml"
 #: The robot plus floor, lights, stand and cameras; MuJoCo reads this file.

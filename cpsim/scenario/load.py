@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -463,7 +464,7 @@ def _expectations(chk: _Checker, raw: Any) -> dict[str, dict[str, Any]]:
 
 def scenarios_dir() -> Path:
     """The folder of shipped scenarios."""
-    return Path(__file__).resolve().parents[2] / "scenarios"
+    return Path(str(resources.files("cpsim") / "data" / "scenarios"))
 
 
 def resolve_scenario_path(path: str | Path) -> Path:
