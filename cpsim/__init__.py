@@ -1,8 +1,8 @@
 """cpsim: control policies learned by imitation, on a simulated 30-DOF humanoid.
 
-The public API re-exported here is the contract; everything else may change. The policy
-maths (``fit`` ... ``classify``) needs numpy only; the robot, controller and runner import
-MuJoCo and Pinocchio when first used.
+The public API re-exported here is the contract; everything else may change. Every name but
+the error types is imported on first use: the policy maths (``fit`` ... ``classify``) brings
+numpy and numba, the robot, controller and runner MuJoCo and Pinocchio.
 """
 
 from __future__ import annotations
@@ -18,10 +18,12 @@ from cpsim.errors import (
     RenderError,
     ScenarioError,
 )
-from cpsim.policy import Policy, Rollout, classify, fit, load_policy, min_jerk, similarity
-
-#: Names loaded on first use (they import MuJoCo / Pinocchio), and the module of each.
+#: Names loaded on first use, and the module of each: the policy maths brings numba, the
+#: robot, controller and runner MuJoCo and Pinocchio; ``import cpsim.scenario`` needs none.
 _LAZY = {
+    "Policy": "cpsim.policy", "Rollout": "cpsim.policy", "fit": "cpsim.policy",
+    "load_policy": "cpsim.policy", "similarity": "cpsim.policy", "classify": "cpsim.policy",
+    "min_jerk": "cpsim.policy",
     "load_robot": "cpsim.robot", "Robot": "cpsim.robot",
     "solve_ik": "cpsim.ik", "IkResult": "cpsim.ik",
     "ComputedTorqueController": "cpsim.controller",
@@ -41,6 +43,5 @@ def __getattr__(name: str) -> Any:
 __all__ = [
     "__version__",
     "CpsimError", "InputError", "ModelError", "PolicyFileError", "RenderError", "ScenarioError",
-    "Policy", "Rollout", "fit", "load_policy", "similarity", "classify", "min_jerk",
     *_LAZY,
 ]

@@ -6,6 +6,7 @@ Every error is a :class:`~cpsim.errors.ScenarioError` whose message is one line:
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -217,20 +218,24 @@ def _reach_joints(arm: str) -> tuple[str, ...]:
     return tuple(("L_" + j[2:]) if arm == "left" else j for j in constants.REACH_JOINTS)
 
 
+@functools.lru_cache(maxsize=1)
 def model_names() -> dict[str, tuple[str, ...]]:
-    """Names of the joints, bodies and sites of the robot, for validation."""
-    import mujoco
+    """Names of the joints, bodies and sites of the robot and its scene, for validation.
+
+    Read from the MJCF files as XML (every name there is an explicit attribute), so that
+    validating a scenario needs no physics engine.
+    """
+    from xml.etree import ElementTree
 
     from cpsim import constants
 
-    model = mujoco.MjModel.from_xml_path(str(constants.SCENE_XML))
-    def names(obj: Any, n: int) -> tuple[str, ...]:
-        return tuple(n_ for n_ in (mujoco.mj_id2name(model, obj, i) for i in range(n)) if n_)
-    return {
-        "joint": tuple(constants.JOINTS),
-        "body": names(mujoco.mjtObj.mjOBJ_BODY, model.nbody),
-        "site": names(mujoco.mjtObj.mjOBJ_SITE, model.nsite),
-    }
+    found: dict[str, list[str]] = {"body": ["world"], "site": []}  # MuJoCo names <worldbody>
+    for path in (constants.DB_XML, constants.SCENE_XML):
+        for el in ElementTree.parse(path).iter():
+            if el.tag in found and el.get("name"):
+                found[el.tag].append(el.get("name"))
+    return {"joint": tuple(constants.JOINTS), "body": tuple(found["body"]),
+            "site": tuple(found["site"])}
 
 
 _NAMES_CACHE: dict[str, tuple[str, ...]] | None = None
