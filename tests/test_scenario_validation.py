@@ -64,10 +64,14 @@ EXPECTED = {
                   "-20, 0, 20, 40 (cm)",
     # The runner's metrics, then those that addons (vision) register.
     "unknown_metric": "expect.tracking_error: unknown key; allowed: the metrics "
-                      "tracking_rms_rad, tracking_max_rad, goal_error_rad, time_to_goal_s, "
-                      "peak_torque_nm, torque_rms_nm, saturation_fraction, phase_delay_s, "
-                      "hand_final_error_m, overshoot_rad, post_release_tracking_max_rad, "
-                      "post_release_peak_speed_rad_s, diverged" + "".join(
+                      "tracking_rms_rad, tracking_max_rad, goal_error_rad, goal_reached, "
+                      "time_to_goal_s, deviation_rms_rad, deviation_max_rad, "
+                      "hand_path_deviation_m, peak_torque_nm, torque_rms_nm, effort_nm2s, "
+                      "saturation_fraction, peak_plan_acc_rad_s2, peak_acc_rad_s2, "
+                      "phase_delay_s, hand_final_error_m, overshoot_rad, "
+                      "post_release_tracking_max_rad, post_release_peak_speed_rad_s, "
+                      "post_release_peak_jerk_rad_s3, goal_changes, contact_time_s, "
+                      "peak_contact_force_n, diverged" + "".join(
                           f", {m}" for m in _addon_metrics()),
     "goal_switch_without_goal": "perturbation[0]: a goal_switch with no goal; allowed: "
                                 "exactly one of goal, target, target_xyz",
