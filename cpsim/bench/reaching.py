@@ -44,7 +44,7 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
                      "ms", note=f"median of {len(times)}"))
     with tempfile.TemporaryDirectory() as out:
         t2 = time.perf_counter()
-        rep = reproduce(out, seed=0, physical=not quick)
+        rep = reproduce(out, seed=0, physical=not quick, n_seeds=4 if quick else 20)
         wall = time.perf_counter() - t2
     rows.append(_row("cpsim reproduce" + (" (no physical replay)" if quick else ""), wall, "s",
                      target=REPRODUCE_TARGET_S))
@@ -56,14 +56,15 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
                      note="paper: < 1"))
     rows.append(_row("correlation vertical/horizontal", nb["correlation_vertical_over_horizontal"],
                      "1", target=1.0, better="higher", note="paper: > 1"))
-    sr = rep["seed_robustness"]
-    if sr["n_seeds"] > 1:
-        rows.append(_row(f"prediction error vertical/horizontal, median of {sr['n_seeds']} seeds",
-                         sr["prediction_error_ratio_median"], "1", target=1.0,
-                         note=f"{sr['seeds_agreeing_prediction_error']} seeds < 1"))
-        rows.append(_row(f"correlation vertical/horizontal, median of {sr['n_seeds']} seeds",
-                         sr["correlation_ratio_median"], "1", target=1.0, better="higher",
-                         note=f"{sr['seeds_agreeing_correlation']} seeds > 1"))
+    sr = rep["over_seeds"]
+    if sr["n"] > 1:
+        for key, better in (("prediction_error_vertical_over_horizontal", "lower"),
+                            ("correlation_vertical_over_horizontal", "higher")):
+            v = sr[key]
+            rows.append(_row(f"{key.replace('_', ' ')}, median of {sr['n']} seeds", v["median"],
+                             "1", target=1.0, better=better,
+                             note=f"95 % CI {v['ci95'][0]:.2f}-{v['ci95'][1]:.2f}, "
+                                  f"{v['n_agreeing']}/{sr['n']} seeds agree"))
     rows.append(_row("classification accuracy (target)",
                      rep["classification"]["accuracy"]["target"], "1", better="higher"))
     rows.append(_row("classification accuracy (column group)",

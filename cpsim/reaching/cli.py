@@ -35,47 +35,58 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
 def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
               dataset_path: str | Path | None = None, progress: Any = None,
-              extra_seeds: int = 4) -> dict[str, Any]:
+              n_seeds: int = 20, workers: int | None = None) -> dict[str, Any]:
     """The whole reproduction into ``out``: dataset, figures, report.md, report.json.
 
-    ``extra_seeds``: also compute the headline numbers (no replay) for that many further
-    dataset seeds (seed + 1, ...), to show how much depends on the draw. Returns the report
-    dict. ``progress``: callable(str) for messages (default: silent).
+    ``n_seeds``: compute the findings (no physical replay, no figures) on that many dataset
+    seeds, ``seed`` first, then seed + 1, ...; the others run in a pool of ``workers``
+    processes (default: one per core) beside the main run. Returns the report dict.
+    ``progress``: callable(str) for messages (default: silent).
     """
     from cpsim.reaching.dataset import load_dataset, make_dataset, save_dataset
-    from cpsim.reaching.experiment import Config, run_experiment, seed_robustness
-    from cpsim.reaching.figures import all_figures
-    from cpsim.reaching.report import build_report, write_report
+    from cpsim.reaching.experiment import Config, collect_seeds, run_experiment, start_seeds
+    from cpsim.reaching.figures import all_figures, seed_plots
+    from cpsim.reaching.report import build_report, over_seeds, write_report
 
     t0 = time.perf_counter()
     show = progress or (lambda _m: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tm: dict[str, float] = {}
-    if dataset_path is not None:
-        show(f"reading the dataset {dataset_path}")
-        ds = load_dataset(dataset_path)
-    else:
-        show(f"making the reaching dataset (seed {seed})")
-        ds = make_dataset(seed)
-        save_dataset(ds, out / "dataset.npz")
-    tm["dataset_s"] = time.perf_counter() - t0
-    (out / "policies").mkdir(exist_ok=True)
     cfg = Config(physical=physical)
-    res = run_experiment(ds, cfg, progress=show, workdir=out / "policies",
-                         log_dir=out / "replay", log_targets=cfg.sources_cm)
-    for k, tr in enumerate(ds.trials):
-        if tr.rep == 0:
-            h, v = tr.label_cm
-            res.policies[k].save(out / "policies" / f"policy_{h:g}_{v:g}_rep0.json")
-    if extra_seeds > 0:
+    others = list(range(seed + 1, seed + n_seeds))
+    if others:
+        show(f"over seeds: starting dataset seeds {others[0]}-{others[-1]} in worker processes")
+    pool, futures = start_seeds(others, cfg, workers)
+    try:
+        if dataset_path is not None:
+            show(f"reading the dataset {dataset_path}")
+            ds = load_dataset(dataset_path)
+        else:
+            show(f"making the reaching dataset (seed {seed})")
+            ds = make_dataset(seed)
+            save_dataset(ds, out / "dataset.npz")
+        tm["dataset_s"] = time.perf_counter() - t0
+        (out / "policies").mkdir(exist_ok=True)
+        res = run_experiment(ds, cfg, progress=show, workdir=out / "policies",
+                             log_dir=out / "replay", log_targets=cfg.sources_cm)
+        for k, tr in enumerate(ds.trials):
+            if tr.rep == 0:
+                h, v = tr.label_cm
+                res.policies[k].save(out / "policies" / f"policy_{h:g}_{v:g}_rep0.json")
+        show("drawing the figures")
         t1 = time.perf_counter()
-        res.seeds = seed_robustness(range(seed + 1, seed + 1 + extra_seeds), res.cfg, show)
-        tm["seed_robustness_s"] = time.perf_counter() - t1
-    show("drawing the figures")
+        figs = all_figures(res, out)
+        tm["figures_s"] = time.perf_counter() - t1
+    except BaseException:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+        raise
     t1 = time.perf_counter()
-    figs = all_figures(res, out)
-    tm["figures_s"] = time.perf_counter() - t1
+    res.seeds = collect_seeds(pool, futures, show)
+    tm["over_seeds_wait_s"] = time.perf_counter() - t1
+    if n_seeds > 1:
+        figs.update(seed_plots(over_seeds(res), out))
     tm["reproduce_s"] = time.perf_counter() - t0
     write_report(res, out, figs, tm)
     show(f"wrote {out / 'report.md'} and {out / 'report.json'} "
@@ -91,11 +102,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a directory")
-    if args.extra_seeds < 0:
-        raise InputError(f"--extra-seeds must be >= 0, got {args.extra_seeds}")
+    if args.seeds < 1:
+        raise InputError(f"--seeds must be >= 1, got {args.seeds}")
     rep = reproduce(out, seed=args.seed, physical=not args.no_physical,
                     dataset_path=args.dataset, progress=_progress(time.perf_counter()),
-                    extra_seeds=args.extra_seeds)
+                    n_seeds=args.seeds)
     nb = rep["neighbours"]
     print(f"fit nrmse mean {rep['fit']['nrmse_mean']:.4f} max {rep['fit']['nrmse_max']:.4f}; "
           "vertical/horizontal: prediction error "
@@ -103,6 +114,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
           f"correlation {nb['correlation_vertical_over_horizontal']:.3f}; "
           f"classification target {rep['classification']['accuracy']['target']:.3f} "
           f"column {rep['classification']['accuracy']['column']:.3f}")
+    sr = rep["over_seeds"]
+    if sr["n"] > 1:
+        for key in ("prediction_error_vertical_over_horizontal",
+                    "correlation_vertical_over_horizontal",
+                    "correlation_per_joint_normalised_vertical_over_horizontal",
+                    "classification_target", "classification_column"):
+            v = sr[key]
+            print(f"over {sr['n']} seeds: {key} median {v['median']:.3f} "
+                  f"(95 % CI {v['ci95'][0]:.3f}-{v['ci95'][1]:.3f}), "
+                  f"{v['n_agreeing']}/{sr['n']} on the paper's side ({v['paper_side']})")
     print(out / "report.md")
     return 0
 
@@ -120,8 +141,9 @@ def add_parser(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
         p.add_argument("--dataset", help="use this dataset NPZ instead of generating one")
         p.add_argument("--no-physical", action="store_true",
                        help="skip the replay on the simulated humanoid")
-        p.add_argument("--extra-seeds", type=int, default=4,
-                       help="headline numbers for this many further dataset seeds (default 4)")
+        p.add_argument("--seeds", type=int, default=20,
+                       help="compute the findings on this many dataset seeds, --seed first "
+                       "(default 20; the physical replay and figures use --seed only)")
         p.set_defaults(func=cmd_reproduce)
     else:
         raise ValueError(f"cpsim.reaching.cli has no subcommand {name!r}")

@@ -239,9 +239,13 @@ def classification(ds: Dataset, policies: Sequence[Policy]) -> dict[str, Any]:
         hit_g += column_group(labels[best, 0]) == column_group(labels[tix[k], 0])
     n_targets = len(np.unique(tix))
     n_cols = len({labels[i, 0] for i in np.unique(tix)})
+    groups = [column_group(labels[i, 0]) for i in tix]
+    group_share = np.array([groups.count(g) for g in set(groups)], float) / n
     return {
         "accuracy": {"target": hit_t / n, "column": hit_g / n, "exact_column": hit_c / n},
-        "chance": {"target": 1.0 / n_targets, "exact_column": 1.0 / n_cols},
+        # chance: a guess drawn with the trials' own label frequencies
+        "chance": {"target": 1.0 / n_targets, "exact_column": 1.0 / n_cols,
+                   "column": float((group_share**2).sum())},
         "column_groups": "right: h < 0, centre: h = 0, left: h > 0 (h to the robot's left)",
         "predicted_target_index": predicted,
     }
@@ -312,31 +316,91 @@ def physical_replay(ds: Dataset, policies: Sequence[Policy], cfg: Config = Confi
     }
 
 
-def seed_robustness(seeds: Sequence[int], cfg: Config = Config(),
-                    progress: Progress = _quiet) -> list[dict[str, Any]]:
-    """The headline numbers (no physical replay) for other dataset seeds: how much of a
-    finding is the particular draw of 3 repetitions."""
+def per_joint_correlation_grid(ds: Dataset, policies: Sequence[Policy]) -> np.ndarray:
+    """(25, 25) averaged correlation as :func:`correlation_grid`, but with each joint's weight
+    vector normalised separately and the joints' correlations averaged (a named variant, not the
+    paper's formula: one joint cannot carry most of the norm)."""
+    W = np.array([np.asarray(p.weights, float) for p in policies])
+    n = np.linalg.norm(W, axis=2, keepdims=True)
+    U = W / np.where(n > 0, n, 1.0)
+    C = np.einsum("adk,bdk->ab", U, U) / W.shape[1]
+    tix = np.array([tr.target_index for tr in ds.trials])
+    G = np.full((len(ds.labels_cm),) * 2, np.nan)
+    for a in np.unique(tix):
+        for b in np.unique(tix):
+            G[a, b] = C[np.ix_(tix == a, tix == b)].mean()
+    return G
+
+
+def seed_findings(ds: Dataset, policies: Sequence[Policy], fit_nrmse: np.ndarray,
+                  pred: np.ndarray, corr: np.ndarray, cls: dict[str, Any],
+                  cfg: Config = Config()) -> dict[str, Any]:
+    """The findings of one dataset seed, as one row of ``over_seeds`` (see
+    :mod:`cpsim.reaching.stats`)."""
+    nb = neighbour_ratios(ds, pred, corr, cfg)
+    nbj = neighbour_ratios(ds, pred, per_joint_correlation_grid(ds, policies), cfg)
+    return {
+        "seed": int(ds.seed), "fit_nrmse_mean": float(fit_nrmse.mean()),
+        "fit_nrmse_max": float(fit_nrmse.max()),
+        "prediction_error_vertical_over_horizontal":
+            nb["prediction_error_vertical_over_horizontal"],
+        "correlation_vertical_over_horizontal": nb["correlation_vertical_over_horizontal"],
+        "correlation_per_joint_normalised_vertical_over_horizontal":
+            nbj["correlation_vertical_over_horizontal"],
+        "classification_target": cls["accuracy"]["target"],
+        "classification_column": cls["accuracy"]["column"],
+        "chance_target": cls["chance"]["target"],
+        "chance_column": cls["chance"]["column"],
+    }
+
+
+def findings_for_seed(seed: int, cfg: Config = Config()) -> dict[str, Any]:
+    """Make the dataset of ``seed`` and compute its findings (no physical replay); a top-level
+    function so that a process pool can run it."""
     from cpsim.reaching.dataset import make_dataset
 
+    ds = make_dataset(int(seed), fk_stride=0)
+    pols = fit_all(ds, cfg)
+    err = fit_errors(ds, pols)
+    pred, _ = prediction_grid(ds, pols, cfg)
+    return seed_findings(ds, pols, err, pred, correlation_grid(ds, pols),
+                         classification(ds, pols), cfg)
+
+
+def start_seeds(seeds: Sequence[int], cfg: Config = Config(), workers: int | None = None):
+    """Start :func:`findings_for_seed` for each seed in a pool of worker processes (default:
+    one per core, at most one per seed). Returns (pool, futures); collect with
+    :func:`collect_seeds`. Start it before other work so that both cores are busy."""
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = min(len(seeds), workers or os.cpu_count() or 1)
+    if n < 1:
+        return None, []
+    # spawn: the parent may hold MuJoCo / numba threads, which fork does not copy safely
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
+    return pool, [pool.submit(findings_for_seed, int(s), cfg) for s in seeds]
+
+
+def collect_seeds(pool, futures, progress: Progress = _quiet) -> list[dict[str, Any]]:
+    """The rows of :func:`start_seeds`, in seed order."""
     rows = []
-    for sd in seeds:
-        progress(f"seed robustness: dataset seed {sd}")
-        ds = make_dataset(int(sd), fk_stride=0)
-        pols = fit_all(ds, cfg)
-        err = fit_errors(ds, pols)
-        pred, _ = prediction_grid(ds, pols, cfg)
-        corr = correlation_grid(ds, pols)
-        nb = neighbour_ratios(ds, pred, corr, cfg)
-        cls = classification(ds, pols)
-        rows.append({
-            "seed": int(sd), "fit_nrmse_mean": float(err.mean()), "fit_nrmse_max": float(err.max()),
-            "prediction_error_vertical_over_horizontal":
-                nb["prediction_error_vertical_over_horizontal"],
-            "correlation_vertical_over_horizontal": nb["correlation_vertical_over_horizontal"],
-            "classification_target": cls["accuracy"]["target"],
-            "classification_column": cls["accuracy"]["column"],
-        })
+    try:
+        for f in futures:
+            rows.append(f.result())
+            progress(f"over seeds: dataset seed {rows[-1]['seed']} done")
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     return rows
+
+
+def seed_robustness(seeds: Sequence[int], cfg: Config = Config(),
+                    progress: Progress = _quiet, workers: int | None = None
+                    ) -> list[dict[str, Any]]:
+    """:func:`findings_for_seed` for each seed (no physical replay), in a process pool."""
+    return collect_seeds(*start_seeds(seeds, cfg, workers), progress)
 
 
 @dataclass

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from cpsim.policy import Policy, fit  # noqa: E402
 from cpsim.reaching.dataset import JOINTS  # noqa: E402
@@ -266,4 +267,46 @@ def all_figures(res: Results, out: str | Path) -> dict[str, Path]:
     p8 = fig8(res, out)
     if p8 is not None:
         paths["fig8"] = p8
+    return paths
+
+
+def seed_plots(over: dict, out: str | Path) -> dict[str, Path]:
+    """One small plot per finding of ``over`` (the report's over_seeds block): its value per
+    dataset seed, the reference as a line, the paper's side of it shaded, the median dashed."""
+    from cpsim.reaching.stats import FINDINGS
+
+    out = Path(out)
+    rows = over["per_seed"]
+    paths: dict[str, Path] = {}
+    for f in FINDINGS:
+        summ = over.get(f.key)
+        if summ is None:
+            continue
+        seeds = [r["seed"] for r in rows if r.get(f.key) is not None]
+        vals = np.array([r[f.key] for r in rows if r.get(f.key) is not None], float)
+        ref = summ["reference"]
+        fig, ax = plt.subplots(figsize=(4.2, 2.2))
+        lo = min(vals.min(), ref) - 0.1 * (np.ptp(vals) + abs(ref) * 0.1 + 1e-9)
+        hi = max(vals.max(), ref) + 0.1 * (np.ptp(vals) + abs(ref) * 0.1 + 1e-9)
+        if f.side == "below":
+            ax.axhspan(lo, ref, color="tab:green", alpha=0.15, lw=0)
+        else:
+            ax.axhspan(ref, hi, color="tab:green", alpha=0.15, lw=0)
+        ax.axhline(ref, color="k", lw=0.8)
+        ax.axhline(summ["median"], color="tab:blue", ls="--", lw=0.8)
+        agree = vals < ref if f.side == "below" else vals > ref
+        ax.plot(np.array(seeds)[agree], vals[agree], "o", color="tab:blue", ms=3.5)
+        ax.plot(np.array(seeds)[~agree], vals[~agree], "x", color="tab:red", ms=4.5)
+        ax.set_ylim(lo, hi)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_xlabel("dataset seed", fontsize=7)
+        ax.tick_params(labelsize=7)
+        ax.set_title(f"{f.key}\nmedian {summ['median']:.2f} (95 % CI {summ['ci95'][0]:.2f}-"
+                     f"{summ['ci95'][1]:.2f}), {summ['n_agreeing']}/{len(vals)} on the paper's "
+                     "side (shaded)", fontsize=6.5)
+        fig.tight_layout()
+        p = out / f"seeds_{f.key}.png"
+        fig.savefig(p, dpi=DPI)
+        plt.close(fig)
+        paths[f"seeds_{f.key}"] = p
     return paths

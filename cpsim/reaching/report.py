@@ -10,7 +10,14 @@ from typing import Any
 import numpy as np
 
 from cpsim.reaching import dataset as D
-from cpsim.reaching.experiment import Results, trial_correlations
+from cpsim.reaching.experiment import (
+    Results,
+    neighbour_ratios,
+    per_joint_correlation_grid,
+    seed_findings,
+    trial_correlations,
+)
+from cpsim.reaching.stats import FINDINGS, summarise
 
 
 def _late_weight_share(res: Results, n_late: int = 5) -> float:
@@ -25,44 +32,16 @@ def _late_weight_share(res: Results, n_late: int = 5) -> float:
     return float(np.mean(shares))
 
 
-def _per_dof_correlation(res: Results) -> np.ndarray:
-    """(25, 25) averaged correlation with each DOF's weight vector normalised separately."""
-    W = np.array([np.asarray(p.weights, float) for p in res.policies])
-    U = W / np.linalg.norm(W, axis=2, keepdims=True)
-    C = np.einsum("adk,bdk->ab", U, U) / W.shape[1]
-    tix = np.array([tr.target_index for tr in res.ds.trials])
-    n = len(res.ds.labels_cm)
-    G = np.full((n, n), np.nan)
-    for a in np.unique(tix):
-        for b in np.unique(tix):
-            G[a, b] = C[np.ix_(tix == a, tix == b)].mean()
-    return G
-
-
 def _ratio(res: Results, G: np.ndarray) -> float | None:
-    from cpsim.reaching.experiment import neighbour_ratios
     nb = neighbour_ratios(res.ds, res.prediction, G, res.cfg)
     return nb["correlation_vertical_over_horizontal"]
 
 
-def _seed_summary(res: Results, pr: float | None, cr: float | None,
-                  late_cls: dict[str, Any]) -> dict[str, Any]:
-    """This run's headline numbers with those of the extra seeds, and how many agree."""
-    rows = [{"seed": res.ds.seed, "fit_nrmse_mean": float(res.fit_nrmse.mean()),
-             "fit_nrmse_max": float(res.fit_nrmse.max()),
-             "prediction_error_vertical_over_horizontal": pr,
-             "correlation_vertical_over_horizontal": cr,
-             "classification_target": late_cls["accuracy"]["target"],
-             "classification_column": late_cls["accuracy"]["column"]}, *res.seeds]
-    p = [r["prediction_error_vertical_over_horizontal"] for r in rows
-         if r["prediction_error_vertical_over_horizontal"] is not None]
-    c = [r["correlation_vertical_over_horizontal"] for r in rows
-         if r["correlation_vertical_over_horizontal"] is not None]
-    return {"per_seed": rows, "n_seeds": len(rows),
-            "seeds_agreeing_prediction_error": int(sum(x < 1 for x in p)),
-            "seeds_agreeing_correlation": int(sum(x > 1 for x in c)),
-            "prediction_error_ratio_median": float(np.median(p)) if p else None,
-            "correlation_ratio_median": float(np.median(c)) if c else None}
+def over_seeds(res: Results) -> dict[str, Any]:
+    """The over_seeds block: this run's seed first, then the other seeds."""
+    first = seed_findings(res.ds, res.policies, res.fit_nrmse, res.prediction, res.correlation,
+                          res.classification, res.cfg)
+    return summarise([first, *res.seeds])
 
 
 def _nan_to_none(x: Any) -> Any:
@@ -82,7 +61,7 @@ def build_report(res: Results, timings: dict[str, float] | None = None) -> dict[
     C_trial = trial_correlations(res.policies)
     same = [C_trial[a, b] for a in range(len(ds.trials)) for b in range(a + 1, len(ds.trials))
             if ds.trials[a].target_index == ds.trials[b].target_index]
-    per_dof_G = _per_dof_correlation(res)
+    per_joint_G = per_joint_correlation_grid(res.ds, res.policies)
     late = _late_weight_share(res)
     pr = nb.get("prediction_error_vertical_over_horizontal")
     cr = nb.get("correlation_vertical_over_horizontal")
@@ -101,17 +80,18 @@ def build_report(res: Results, timings: dict[str, float] | None = None) -> dict[
             "to g, which the weights encode, differs between repetitions and neighbours. "
             f"Repetitions of one target correlate only {np.mean(same):.2f} on average. With "
             "each DOF's weights normalised separately (a diagnostic, not the paper's formula) "
-            f"the ratio is {_ratio(res, per_dof_G):.2f}. See docs/reaching.md for what "
+            f"the ratio is {_ratio(res, per_joint_G):.2f}. See docs/reaching.md for what "
             "drives it in this synthetic data.")
     worst = [int(x) for x in np.unravel_index(res.fit_nrmse.argmax(), res.fit_nrmse.shape)]
-    seeds = _seed_summary(res, pr, cr, late_cls=res.classification)
-    if seeds["n_seeds"] > 1:
+    seeds = over_seeds(res)
+    if seeds["n"] > 1:
+        p, c = (seeds[k] for k in ("prediction_error_vertical_over_horizontal",
+                                   "correlation_vertical_over_horizontal"))
         summary = (
-            f"over {seeds['n_seeds']} dataset seeds the prediction-error ratio is < 1 in "
-            f"{seeds['seeds_agreeing_prediction_error']} (median "
-            f"{seeds['prediction_error_ratio_median']:.2f}) and the correlation ratio > 1 in "
-            f"{seeds['seeds_agreeing_correlation']} (median "
-            f"{seeds['correlation_ratio_median']:.2f})")
+            f"over {seeds['n']} dataset seeds the prediction-error ratio is < 1 in "
+            f"{p['n_agreeing']} (median {p['median']:.2f}, 95 % CI {p['ci95'][0]:.2f}-"
+            f"{p['ci95'][1]:.2f}) and the correlation ratio > 1 in {c['n_agreeing']} (median "
+            f"{c['median']:.2f}, 95 % CI {c['ci95'][0]:.2f}-{c['ci95'][1]:.2f})")
         if cr is not None and cr <= 1.0:
             why.append("this seed is one of the draws without the effect: " + summary
                        + "; with 3 repetitions per target the correlation finding is weak "
@@ -185,7 +165,7 @@ def build_report(res: Results, timings: dict[str, float] | None = None) -> dict[
         },
         "neighbours": {
             **{k: v for k, v in nb.items()},
-            "correlation_per_dof_normalised_vertical_over_horizontal": _ratio(res, per_dof_G),
+            "correlation_per_dof_normalised_vertical_over_horizontal": _ratio(res, per_joint_G),
             "late_basis_weight_share": late,
             "paper": "vertical neighbours are predicted better (error ratio < 1) and correlate "
                      "more (correlation ratio > 1) than horizontal ones",
@@ -193,7 +173,7 @@ def build_report(res: Results, timings: dict[str, float] | None = None) -> dict[
             "summary": summary,
         },
         "classification": res.classification,
-        "seed_robustness": seeds,
+        "over_seeds": seeds,
         "physical": res.physical,
         "timings_s": {**res.timings, **(timings or {})},
         "machine": {"python": platform.python_version(), "platform": platform.platform()},
@@ -211,6 +191,43 @@ def _grid_table(values: list[float | None], labels: np.ndarray, fmt: str = "{:.3
         cells = [("-" if lut.get((h, v)) is None else fmt.format(lut[(h, v)])) for h in hs]
         lines.append(f"| **{v:g}** | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _over_seeds_md(sr: dict[str, Any], figures: dict[str, Path]) -> list[str]:
+    """The over-seeds table, the per-seed plots and the per-seed rows."""
+    if sr["n"] <= 1:
+        return []
+    L = [f"\n### Over {sr['n']} dataset seeds (seeds {sr['seeds'][0]}-{sr['seeds'][-1]})\n",
+         f"Method: {sr['method']}. The headline is the paper's formula; the per-joint-normalised "
+         "correlation is a named variant (see docs/reaching.md).\n",
+         "| finding | paper's side | median | 95 % CI | seeds agreeing | sign test p |",
+         "|---|---|---|---|---|---|"]
+    for f in FINDINGS:
+        v = sr.get(f.key)
+        if v is None:
+            continue
+        name = f.key if f.headline else f"{f.key} (variant)"
+        L.append(f"| {name} | {v['paper_side']} | {v['median']:.3f} | {v['ci95'][0]:.3f}-"
+                 f"{v['ci95'][1]:.3f} | {v['n_agreeing']}/{sr['n']} "
+                 f"({v['fraction_agreeing']:.2f}) | {v['sign_test_p']:.2g} |")
+    L.append("")
+    for f in FINDINGS:
+        p = figures.get(f"seeds_{f.key}")
+        if p is not None:
+            L.append(f"![{f.key} per seed]({Path(p).name})")
+    L.append("\n| seed | fit NRMSE mean | max | pred. err. V/H | corr. V/H | corr. V/H per joint "
+             "| class. target | class. column |\n|---|---|---|---|---|---|---|---|")
+
+    def g(x: float | None) -> str:
+        return "-" if x is None else f"{x:.2f}"
+
+    for r in sr["per_seed"]:
+        L.append(f"| {r['seed']} | {r['fit_nrmse_mean']:.4f} | {r['fit_nrmse_max']:.3f} | "
+                 f"{g(r['prediction_error_vertical_over_horizontal'])} | "
+                 f"{g(r['correlation_vertical_over_horizontal'])} | "
+                 f"{g(r['correlation_per_joint_normalised_vertical_over_horizontal'])} | "
+                 f"{r['classification_target']:.2f} | {r['classification_column']:.2f} |")
+    return L
 
 
 def write_report(res: Results, out: str | Path, figures: dict[str, Path],
@@ -267,6 +284,8 @@ def write_report(res: Results, out: str | Path, figures: dict[str, Path],
         "fig8": "Fig. 8: final hand error of the humanoid replay.",
     }
     for k, p in figures.items():
+        if k.startswith("seeds_"):
+            continue
         L.append(f"![{captions.get(k, k)}]({Path(p).name})\n\n*{captions.get(k, k)}*\n")
     L.append("## Numbers\n")
     L.append(f"- Fit NRMSE over 75 x 4 DOFs: mean **{f['nrmse_mean']:.4f}**, median "
@@ -289,20 +308,7 @@ def write_report(res: Results, out: str | Path, figures: dict[str, Path],
                  f"-{1e3 * ph['hand_final_error_m']['max']:.2f} mm (median "
                  f"{1e3 * ph['hand_final_error_m']['median']:.2f} mm), tracking RMS "
                  f"{ph['tracking_rms_rad']['min']:.2e}-{ph['tracking_rms_rad']['max']:.2e} rad.")
-    sr = rep["seed_robustness"]
-    if sr["n_seeds"] > 1:
-        L.append(f"- Over {sr['n_seeds']} dataset seeds: prediction-error ratio < 1 in "
-                 f"{sr['seeds_agreeing_prediction_error']}, correlation ratio > 1 in "
-                 f"{sr['seeds_agreeing_correlation']} (medians "
-                 f"{sr['prediction_error_ratio_median']:.2f} and "
-                 f"{sr['correlation_ratio_median']:.2f}).\n")
-        L.append("| seed | fit NRMSE mean | max | pred. err. V/H | corr. V/H | class. target | "
-                 "class. column |\n|---|---|---|---|---|---|---|")
-        for r in sr["per_seed"]:
-            L.append(f"| {r['seed']} | {r['fit_nrmse_mean']:.4f} | {r['fit_nrmse_max']:.3f} | "
-                     f"{r['prediction_error_vertical_over_horizontal']:.2f} | "
-                     f"{r['correlation_vertical_over_horizontal']:.2f} | "
-                     f"{r['classification_target']:.2f} | {r['classification_column']:.2f} |")
+    L.extend(_over_seeds_md(rep["over_seeds"], figures))
     if res.physical:
         L.append("\nLogs of the replays to the five source targets are in "
                  "`replay/<h>_<v>/log.npz`; a montage: "
