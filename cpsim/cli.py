@@ -234,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
 _EXTRA_COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("dataset", "cpsim.reaching.cli", "write the synthetic reaching dataset (NPZ and CSV)"),
     ("reproduce", "cpsim.reaching.cli", "reproduce the paper's figures and numbers"),
+    ("characters", "cpsim.characters.cli", "fit and classify drawn characters (ref. [8])"),
+    ("classify", "cpsim.characters.cli", "classify demos by weight correlation against a "
+     "library of class folders"),
     ("sweep", "cpsim.sweep.cli", "run a sweep of scenario variations on Dask"),
     ("bench", "cpsim.bench.cli", "run the benchmarks; print a table, write JSON"),
 )
