@@ -193,3 +193,91 @@ def test_cli_dataset_and_errors(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--dataset",
                  str(tmp_path / "nope.npz")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- over seeds (issue 17)
+def test_bootstrap_interval_brackets_the_median_and_narrows_with_more_seeds():
+    from cpsim.reaching.stats import bootstrap_median_ci
+
+    rng = np.random.default_rng(5)
+    few, many = rng.normal(1.2, 0.3, 8), rng.normal(1.2, 0.3, 200)
+    lo, hi = bootstrap_median_ci(few)
+    assert lo <= np.median(few) <= hi and lo < hi
+    lo2, hi2 = bootstrap_median_ci(many)
+    assert hi2 - lo2 < 0.6 * (hi - lo)
+    assert lo2 < 1.2 < hi2
+    assert bootstrap_median_ci(few) == (lo, hi)  # fixed generator: reproducible
+
+
+def test_sign_test_is_the_exact_binomial_tail():
+    from cpsim.reaching.stats import sign_test_p
+
+    assert sign_test_p(20, 20) == pytest.approx(2.0**-20)
+    assert sign_test_p(0, 20) == 1.0
+    assert sign_test_p(13, 20) == pytest.approx(sum(__import__("math").comb(20, i)
+                                                    for i in range(13, 21)) / 2**20)
+
+
+def _row(seed, pr, cr, cj, ct, cc):
+    return {"seed": seed, "fit_nrmse_mean": 0.01, "fit_nrmse_max": 0.2,
+            "prediction_error_vertical_over_horizontal": pr,
+            "correlation_vertical_over_horizontal": cr,
+            "correlation_per_joint_normalised_vertical_over_horizontal": cj,
+            "classification_target": ct, "classification_column": cc,
+            "chance_target": 0.04, "chance_column": 0.36}
+
+
+def test_summarise_counts_each_finding_on_the_papers_side():
+    from cpsim.reaching.stats import summarise
+
+    rows = [_row(0, 0.5, 0.9, 1.2, 0.5, 0.7), _row(1, 1.1, 1.3, 1.1, 0.03, 0.3),
+            _row(2, 0.4, 1.5, 0.95, 0.6, 0.8), _row(3, 0.6, 0.8, 1.3, 0.5, 0.7)]
+    s = summarise(rows)
+    assert s["n"] == 4 and s["seeds"] == [0, 1, 2, 3]
+    assert "bootstrap" in s["method"]
+    p = s["prediction_error_vertical_over_horizontal"]
+    assert p["fraction_agreeing"] == 0.75 and p["n_agreeing"] == 3  # < 1 is the paper's side
+    assert p["median"] == pytest.approx(0.55)
+    assert p["ci95"][0] <= p["median"] <= p["ci95"][1]
+    assert s["correlation_vertical_over_horizontal"]["fraction_agreeing"] == 0.5  # > 1
+    assert s["correlation_per_joint_normalised_vertical_over_horizontal"]["n_agreeing"] == 3
+    assert s["classification_target"]["fraction_agreeing"] == 0.75  # against chance 0.04
+    assert s["classification_column"]["n_agreeing"] == 3  # 0.3 < chance 0.36
+
+
+def test_seed_findings_and_report_over_seeds(tmp_path, res):
+    from cpsim.reaching.figures import seed_plots
+    from cpsim.reaching.report import over_seeds
+
+    row = E.seed_findings(res.ds, res.policies, res.fit_nrmse, res.prediction, res.correlation,
+                          res.classification, CFG)
+    assert row["seed"] == 0
+    assert row["correlation_vertical_over_horizontal"] == \
+        res.neighbours["correlation_vertical_over_horizontal"]
+    # the per-joint variant is a different number from the paper's formula
+    assert row["correlation_per_joint_normalised_vertical_over_horizontal"] != \
+        pytest.approx(row["correlation_vertical_over_horizontal"])
+    G = E.per_joint_correlation_grid(res.ds, res.policies)
+    present = np.isfinite(G)
+    assert np.allclose(G[present], G.T[present]) and np.nanmax(np.abs(G)) <= 1.0 + 1e-12
+    res.seeds = [dict(row, seed=1, correlation_vertical_over_horizontal=1.4)]
+    try:
+        over = over_seeds(res)
+        assert over["n"] == 2 and over["seeds"] == [0, 1]
+        paths = seed_plots(over, tmp_path)
+        assert set(paths) >= {"seeds_prediction_error_vertical_over_horizontal",
+                              "seeds_correlation_vertical_over_horizontal"}
+        assert all(p.stat().st_size > 1000 for p in paths.values())
+        rep = build_report(res)
+        assert rep["over_seeds"]["n"] == 2
+        for key in ("median", "ci95", "fraction_agreeing"):
+            assert key in rep["over_seeds"]["correlation_vertical_over_horizontal"]
+    finally:
+        res.seeds = []
+
+
+def test_cli_reproduce_rejects_bad_seed_counts(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--seeds", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--seeds must be >= 1" in err
+    assert not (tmp_path / "r").exists()

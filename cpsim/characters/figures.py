@@ -40,7 +40,7 @@ def confusion_figure(res: Results, out: Path) -> Path:
         acc = float((kr.predicted["forcing"] == res.cs.labels()).mean())
         ax.set_title(f"{kind}: leave-one-out accuracy {acc:.3f}\n(red: count of errors)",
                      fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     p = out / "confusion.png"
     fig.savefig(p, dpi=DPI)
     plt.close(fig)
@@ -60,9 +60,11 @@ def letters_figure(res: Results, kind: str, out: Path) -> Path:
     for li, letter in enumerate(cs.letters):
         ax = axes.ravel()[li]
         idx = [k for k, s in enumerate(cs.samples) if s.letter == letter][:DRAWN_PER_LETTER]
-        for j, k in enumerate(idx):
+        x_next = 0.0
+        for k in idx:
             t, y = res.prepared[k]
-            off = np.array([1.3 * 25.0 * j, 0.0]) - y[0]
+            off = np.array([x_next - y[:, 0].min(), -y[0, 1]])
+            x_next += float(np.ptp(y[:, 0])) + 8.0
             ax.plot(*(y + off).T, color="0.75", lw=2.2)
             pol = kr.policies[k]
             if pol is not None:
