@@ -195,6 +195,14 @@ def test_classify_bad_input_is_one_line_and_exit_2(library, tmp_path, capsys):
         ([str(library / "lib"), str(tmp_path / "x.txt")], "unknown demonstration format"),
         ([str(library / "lib"), str(tmp_path / "none.csv")], "no such demonstration file"),
     ]
+    # a class whose only demo returns to its start in x: cp2001 cannot fit it
+    bump = tmp_path / "lib2" / "bump"
+    bump.mkdir(parents=True)
+    tt = np.linspace(0.0, 1.0, 101)
+    u = 10 * tt**3 - 15 * tt**4 + 6 * tt**5
+    np.savez(bump / "b.npz", t=tt, y=np.column_stack([np.sin(np.pi * u) * 10, 10 * u]))
+    cases.append(([str(tmp_path / "lib2"), good, "--kind", "cp2001"],
+                  "no demo of this class can be fitted"))
     for argv, msg in cases:
         assert main(["classify", *argv]) == 2, argv
         cap = capsys.readouterr()

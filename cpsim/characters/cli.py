@@ -92,37 +92,59 @@ def read_library(root: str | Path) -> dict[str, list[Path]]:
     return lib
 
 
-def _features(path: Path, kind: str, n_dof: int | None) -> Any:
-    from cpsim.characters.experiment import fit_sample, prepare, shape_weights
+def _read(path: Path, n_dof: int | None) -> tuple[Any, Any]:
     from cpsim.demo_io import read_demo
 
     t, y, _ = read_demo(path)
     if n_dof is not None and y.shape[1] != n_dof:
         raise InputError(f"{path}: {y.shape[1]} coordinate columns; allowed: {n_dof}, as in "
                          "the library")
+    return t, y
+
+
+def _features(path: Path, kind: str, n_dof: int | None) -> tuple[Any, int]:
+    """The compared vector of one demo file; InputError naming the file when it is bad or the
+    kind cannot fit it."""
+    from cpsim.characters.experiment import fit_sample, prepare, shape_weights
+
+    t, y = _read(path, n_dof)
     try:
         return shape_weights(fit_sample(*prepare(t, y), kind)), y.shape[1]
     except InputError as e:
         raise InputError(f"{path}: {e}") from None
 
 
-def classify_samples(library: str | Path, samples: list[str | Path], kind: str = "dmp"
-                     ) -> list[tuple[str, str, float]]:
+def classify_samples(library: str | Path, samples: list[str | Path], kind: str = "dmp",
+                     warn: Any = None) -> list[tuple[str, str, float]]:
     """(sample, best class, its mean correlation) per sample, by the rule of the character
-    experiment (:mod:`cpsim.characters.experiment`)."""
+    experiment (:mod:`cpsim.characters.experiment`). A library demo the kind cannot fit
+    (cp2001 and a coordinate that returns to its start) is left out with a message to
+    ``warn`` (callable(str)); a class left empty, or a sample that cannot be fitted, is an
+    InputError."""
     import numpy as np
 
     from cpsim.characters.experiment import correlations
 
+    warn = warn or (lambda _m: None)
     lib = read_library(library)
     n_dof = None
     feats: list[Any] = []
     owner: list[str] = []
     for name, files in lib.items():
+        kept = 0
         for f in files:
-            w, n_dof = _features(f, kind, n_dof)
+            _read(f, n_dof)  # bad files are errors whatever the kind
+            try:
+                w, n_dof = _features(f, kind, n_dof)
+            except InputError as e:
+                warn(f"left out of the library: {e}")
+                continue
             feats.append(w)
             owner.append(name)
+            kept += 1
+        if not kept:
+            raise InputError(f"{Path(library) / name}: no demo of this class can be fitted "
+                             f"with kind {kind!r}; try --kind dmp")
     query = []
     for s in samples:
         p = Path(s)
@@ -141,7 +163,11 @@ def classify_samples(library: str | Path, samples: list[str | Path], kind: str =
 
 
 def cmd_classify(args: argparse.Namespace) -> int:
-    for s, best, c in classify_samples(args.library, args.samples, args.kind):
+    notes: list[str] = []  # printed only on success: an error stays one line
+    rows = classify_samples(args.library, args.samples, args.kind, notes.append)
+    for msg in notes:
+        sys.stderr.write(f"cpsim: note: {msg}\n")
+    for s, best, c in rows:
         print(f"{s}: {best} (correlation {c:.3f})")
     return 0
 
