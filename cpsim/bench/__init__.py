@@ -9,5 +9,5 @@ the row measured in the same run that this one is compared against) and ``note``
 from __future__ import annotations
 
 #: Module names under cpsim.bench, run in this order.
-SECTIONS: tuple[str, ...] = ("policy", "control", "loop", "peers", "render", "reaching", "characters",
-                               "sweep")
+SECTIONS: tuple[str, ...] = ("policy", "control", "loop", "peers", "render", "reaching",
+                             "characters", "sweep")
