@@ -18,6 +18,7 @@ from cpsim.errors import (
     RenderError,
     ScenarioError,
 )
+
 #: Names loaded on first use, and the module of each: the policy maths brings numba, the
 #: robot, controller and runner MuJoCo and Pinocchio; ``import cpsim.scenario`` needs none.
 _LAZY = {
@@ -28,7 +29,7 @@ _LAZY = {
     "solve_ik": "cpsim.ik", "IkResult": "cpsim.ik",
     "ComputedTorqueController": "cpsim.controller",
     "load_scenario": "cpsim.scenario", "Scenario": "cpsim.scenario",
-    "run": "cpsim.runner", "RunResult": "cpsim.runner", "load_log": "cpsim.runner",
+    "run": "cpsim.sim", "RunResult": "cpsim.sim", "load_log": "cpsim.sim",
 }
 
 

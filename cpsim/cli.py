@@ -53,8 +53,8 @@ def _overrides(items: Sequence[str]) -> dict[str, Any]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from cpsim.outputs import check_out_dir, write_run
-    from cpsim.runner import run
     from cpsim.scenario import load_scenario
+    from cpsim.sim import run
 
     overrides = _overrides(args.set)
     if args.seed is not None:
@@ -109,8 +109,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     from cpsim.check import check_expectations, check_golden, load_golden, write_golden
-    from cpsim.runner import run
     from cpsim.scenario import load_scenario, scenarios_dir
+    from cpsim.sim import run
 
     names = args.scenarios or [f.stem for f in sorted(scenarios_dir().glob("*.toml"))]
     scenarios = [load_scenario(n) for n in names]  # validate all before running any
@@ -187,7 +187,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     from cpsim.outputs import check_out_file
     from cpsim.render.video import render_video
-    from cpsim.runner import load_log
+    from cpsim.sim import load_log
 
     opts = _video_options(args)
     opts.pop("name")

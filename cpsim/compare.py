@@ -1,7 +1,7 @@
 """Coupling on against coupling off, on the measures the coupling cannot move.
 
 ``coupling_table()`` runs each scenario twice (its own coupling gains; ``--no-coupling``) and
-returns a Markdown table of the fair metrics (see :mod:`cpsim.metrics`): goal reached and when,
+returns a Markdown table of the fair metrics (see :mod:`cpsim.sim.metrics`): goal reached and when,
 peak torque, effort, the fastest joint and its jerk after the last perturbation ends, and the
 arm's distance from the nominal plan in time and of the hand from the nominal path. The
 README's coupling table is its output (``python scripts/coupling_table.py``).
@@ -36,8 +36,8 @@ def _cell(key: str, v: Any, fmt: str) -> str:
 
 def measure(names: Sequence[str] = SCENARIOS) -> dict[str, dict[bool, dict[str, Any]]]:
     """Metrics of each scenario with coupling on (True) and off (False)."""
-    from cpsim.runner import run
     from cpsim.scenario import load_scenario
+    from cpsim.sim import run
 
     out: dict[str, dict[bool, dict[str, Any]]] = {}
     for name in names:

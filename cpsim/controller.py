@@ -98,7 +98,7 @@ class ComputedTorqueController:
         wn = _gain(omega_n, n, "omega_n")
         zt = _gain(zeta, n, "zeta")
         # Every per-joint vector lives in one packed (N_ROWS, 30) buffer (rows named below) so
-        # that a compiled tick (cpsim.runner) takes one array instead of nine; the attributes
+        # that a compiled tick (cpsim.sim.loop) takes one array instead of nine; the attributes
         # are row views, and setters write into the rows in place.
         self._buf = np.zeros((N_ROWS, n))
         self._buf[R_KP] = wn * wn

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 from cpsim.errors import CpsimError
 
 if TYPE_CHECKING:
-    from cpsim.runner import RunResult
+    from cpsim.sim import RunResult
 
 #: Every file a run's folder may hold (cpsim run, with or without --video / --gif).
 RUN_PRODUCTS = ("metrics.json", "log.npz", "run.json", "plot.png", "video.mp4", "video.gif",
@@ -154,11 +154,12 @@ def write_run(result: RunResult, out_dir: str | Path,
     """Write metrics.json, log.npz, run.json and plot.png (and what ``extra`` adds) into
     ``out_dir``, replacing whatever an earlier run left there."""
     from cpsim.plots import plot_run
-    from cpsim.runner import save_log
+    from cpsim.sim import save_log
 
     out = Path(out_dir)
     with staged_dir(out) as tmp:
-        (tmp / "metrics.json").write_text(json.dumps(result.metrics, indent=2, allow_nan=False) + "\n")
+        (tmp / "metrics.json").write_text(
+            json.dumps(result.metrics, indent=2, allow_nan=False) + "\n")
         save_log(result, tmp / "log.npz")
         plot_run(result.log, result.meta, tmp / "plot.png")
         if extra is not None:

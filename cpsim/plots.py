@@ -14,10 +14,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-#: Colour of each perturbation kind's shading.
-KIND_COLOURS = {"hold": "tab:red", "joint_hold": "tab:purple", "push": "tab:orange",
-                "obstacle": "tab:brown", "goal_switch": "tab:green", "sensor": "tab:gray",
-                "actuator": "tab:pink"}
+from cpsim.kinds import KINDS  # noqa: E402
+
+#: Colour of each perturbation kind's shading (each kind's own, from the registry).
+KIND_COLOURS = {name: k.colour for name, k in KINDS.items()}
 
 
 def shade_perturbations(ax: Any, perturbations: list[dict[str, Any]], label: bool = False) -> None:

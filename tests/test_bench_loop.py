@@ -18,8 +18,8 @@ import pytest
 from cpsim.bench import SECTIONS
 from cpsim.bench import cli as bench_cli
 from cpsim.cli import main as cpsim_main
-from cpsim.runner import Simulation
 from cpsim.scenario import load_scenario
+from cpsim.sim import Simulation
 
 
 def _both(sc):

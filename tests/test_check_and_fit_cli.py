@@ -11,8 +11,8 @@ from cpsim.check import GOLDEN_REL, check_golden, golden_dir, golden_record
 from cpsim.cli import main
 from cpsim.demo_io import write_demo_csv
 from cpsim.policy import load_policy, min_jerk
-from cpsim.runner import run
 from cpsim.scenario import load_scenario, scenario_from_dict, scenarios_dir
+from cpsim.sim import run
 
 
 def test_every_shipped_scenario_passes_check(capsys):

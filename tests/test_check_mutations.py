@@ -38,6 +38,7 @@ MUTATIONS = [
     ("reach", "a different target", "target = [0, 0]", "target = [20, 0]"),
     ("reach", "a softer servo", "[policy]", "[control]\nomega_n = 25.0\n\n[policy]"),
     ("two_arms", "one arm only", 'arms = ["right", "left"]', 'arms = ["right"]'),
+    ("vibration", "vibration amplitude x 0.5", "amplitude_n = 15.0", "amplitude_n = 7.5"),
 ]
 
 
@@ -52,7 +53,7 @@ def _copy(tmp_path, name, old=None, new=None):
 
 
 def test_every_perturbation_kind_of_the_shipped_scenarios_is_mutated():
-    kinds = {"hold", "push", "sensor", "obstacle", "goal_switch", "actuator"}
+    kinds = {"hold", "push", "sensor", "obstacle", "goal_switch", "actuator", "vibration"}
     text = {n: (scenarios_dir() / f"{n}.toml").read_text() for n, *_ in MUTATIONS}
     assert all(any(f'kind = "{k}"' in t for t in text.values()) for k in kinds)
 

@@ -25,8 +25,8 @@ NO_OVERLAYS = RenderSettings(ghost=False, paths=False, text=False)
 
 @pytest.fixture(scope="module")
 def runs():
-    from cpsim.runner import run
     from cpsim.scenario import load_scenario
+    from cpsim.sim import run
 
     return {name: run(load_scenario(name, {"run.duration_s": 1.5}))
             for name in ("hold", "hold_open_loop")}

@@ -18,8 +18,8 @@ W, H = 160, 120
 
 @pytest.fixture(scope="module")
 def runs():
-    from cpsim.runner import run
     from cpsim.scenario import load_scenario
+    from cpsim.sim import run
 
     return {name: run(load_scenario(name, {"run.duration_s": 1.5}))
             for name in ("hold", "hold_open_loop")}
@@ -103,7 +103,7 @@ def test_bad_suffix(tmp_path):
 ])
 def test_cli_render_bad_option_exits_2(runs, tmp_path, capsys, args, match):
     from cpsim.cli import main
-    from cpsim.runner import save_log
+    from cpsim.sim import save_log
 
     log = tmp_path / "log.npz"
     save_log(runs["hold"], log)
@@ -116,7 +116,7 @@ def test_cli_render_bad_option_exits_2(runs, tmp_path, capsys, args, match):
 
 def test_cli_render_side_by_side(runs, tmp_path, capsys):
     from cpsim.cli import main
-    from cpsim.runner import save_log
+    from cpsim.sim import save_log
 
     paths = []
     for name, r in runs.items():

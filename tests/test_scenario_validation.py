@@ -49,7 +49,8 @@ EXPECTED = {
     "goal_length": "policy.goal: got [0.1, 0.2]; allowed: 4 angles, one per driven joint "
                    "(R_SFE, R_SAA, R_HR, R_EB)",
     "unknown_kind": "perturbation[0].kind: got 'earthquake'; allowed: one of 'hold', "
-                    "'joint_hold', 'push', 'obstacle', 'goal_switch', 'sensor', 'actuator'",
+                    "'joint_hold', 'push', 'obstacle', 'goal_switch', 'sensor', 'actuator', "
+                    "'vibration'",
     "stop_before_start": "perturbation[0].stop_s: got 0.5; allowed: a time after start_s (1 s)",
     "start_after_end": "perturbation[0].start_s: got 2.5; allowed: a time before the end of "
                        "the run (2 s)",
@@ -132,6 +133,6 @@ def test_shipped_scenarios_validate():
     assert names == sorted(["reach", "reach_human", "hold", "hold_open_loop", "push", "obstacle",
                             "goal_switch", "sensor_noise", "sensor_delay", "mass_mismatch",
                             "weak_actuator", "two_arms", "reach_ball", "reach_moving_ball",
-                            "ball_occluded"])
+                            "ball_occluded", "vibration"])
     for n in names:
         assert load_scenario(n).name == n

@@ -12,10 +12,10 @@ import pytest
 
 from cpsim import constants
 from cpsim.cli import main
-from cpsim.metrics import compute_metrics, path_deviation
 from cpsim.robot import load_robot
-from cpsim.runner import Simulation, load_log, run
 from cpsim.scenario import load_scenario
+from cpsim.sim import Simulation, load_log, run
+from cpsim.sim.metrics import compute_metrics, path_deviation
 
 
 def _driven_q(res):
@@ -91,7 +91,24 @@ def test_an_unstable_coupling_gain_is_a_diverged_run_with_strict_json(tmp_path, 
 def test_a_healthy_run_draws_no_warning():
     res = run(load_scenario("hold", {"run.duration_s": 1.6}))
     assert not res.meta["diverged"] and res.meta["mujoco_warnings"] == {}
-    assert mujoco.get_mju_user_warning() is None  # the default handler is back
+
+
+def test_the_warning_handler_is_captured_during_a_run_only():
+    before = mujoco.get_mju_user_warning()  # None, or e.g. dm_control's
+    seen: list[str] = []
+    mujoco.set_mju_user_warning(seen.append)
+    try:
+        res = run(load_scenario("push", {"perturbation.0.force_n": [0, 1e12, 0]}))
+        assert res.meta["mujoco_warnings"] and seen == []  # the run's warning went to its log
+        model = mujoco.MjModel.from_xml_string(
+            '<mujoco><worldbody><body><joint name="j"/><geom size=".1"/></body></worldbody>'
+            '<actuator><motor joint="j"/></actuator></mujoco>')
+        data = mujoco.MjData(model)
+        data.ctrl[0] = np.nan
+        mujoco.mj_step(model, data)  # after the run, the caller's handler is back
+        assert len(seen) == 1 and "CTRL" in seen[0]
+    finally:
+        mujoco.set_mju_user_warning(before)
 
 
 def test_sensor_faults_reach_the_servo_unless_told_otherwise():

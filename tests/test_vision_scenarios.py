@@ -11,8 +11,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import cpsim.vision  # noqa: E402,F401  (registers [vision])
-from cpsim.runner import run  # noqa: E402
 from cpsim.scenario import load_scenario  # noqa: E402
+from cpsim.sim import run  # noqa: E402
 from cpsim.vision.tracker import LOST  # noqa: E402
 
 
@@ -155,7 +155,7 @@ def test_same_scenario_and_seed_give_an_identical_log():
 
 def test_unreachable_ball_is_refused_before_the_run():
     from cpsim.errors import ScenarioError
-    from cpsim.runner import Simulation
+    from cpsim.sim import Simulation
 
     sc = load_scenario("reach_ball", {"vision.ball_xyz_m": [1.5, -0.2, 1.6]})
     with pytest.raises(ScenarioError, match=r"vision\.ball_xyz_m: got \[1\.5, -0\.2, 1\.6\]; "

@@ -52,7 +52,7 @@ def _scenario(name: str, duration_s: float):
 
 def closed_loop_us(scenario: Any, reference: bool = False) -> tuple[float, Any, Any]:
     """µs per tick of ``Simulation.run`` (excluding set-up and metrics), the result, the sim."""
-    from cpsim.runner import Simulation
+    from cpsim.sim import Simulation
 
     sim = Simulation(scenario)
     sim.prepare()
@@ -67,7 +67,7 @@ def closed_loop_us(scenario: Any, reference: bool = False) -> tuple[float, Any, 
 def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
     """µs per tick of ``pin.rnea`` + ``mj_step`` replaying ``result``'s commands on a fresh
     simulation of the same scenario, and the largest |q - logged q| seen (0 when exact)."""
-    from cpsim.runner import Simulation
+    from cpsim.sim import Simulation
 
     sim = Simulation(scenario)
     m, d = sim.model, sim.data
@@ -113,7 +113,7 @@ import json, sys, tempfile, os
 def hwm_kb():
     with open("/proc/self/status") as f:
         return int(next(l for l in f if l.startswith("VmHWM")).split()[1])
-from cpsim.runner import run, save_log
+from cpsim.sim import run, save_log
 from cpsim.scenario import load_scenario
 sc = load_scenario(sys.argv[1], {"run.duration_s": float(sys.argv[2])})
 base = hwm_kb()
@@ -141,7 +141,7 @@ def peak_rss(scenario: str = "hold", duration_s: float = 10.0) -> dict[str, floa
 _FIRST_RUN_SNIPPET = """
 import time
 t0 = time.perf_counter()
-from cpsim.runner import run
+from cpsim.sim import run
 from cpsim.scenario import load_scenario
 t1 = time.perf_counter()
 run(load_scenario("hold", {"run.duration_s": 1.5}))

@@ -32,8 +32,8 @@ SCENE_SETTINGS = RenderSettings(offsamples=0, shadowsize=1024, numslices=28, num
 def _result(duration_s: float) -> Any:
     """A real run of ``hold`` cut to ``duration_s``, or a synthetic log if the runner fails."""
     try:
-        from cpsim.runner import run
         from cpsim.scenario import load_scenario
+        from cpsim.sim import run
 
         return run(load_scenario("hold", {"run.duration_s": duration_s})), "hold"
     except Exception as e:  # the benchmark still measures the renderer

@@ -262,8 +262,8 @@ def physical_replay(ds: Dataset, policies: Sequence[Policy], cfg: Config = Confi
     The runs to ``log_targets`` (labels in cm) are saved as ``log_dir/<h>_<v>/log.npz`` for
     ``cpsim render LOG... --side-by-side``.
     """
-    from cpsim.runner import run, save_log
     from cpsim.scenario import scenario_from_dict
+    from cpsim.sim import run, save_log
 
     i_src = ds.target_index(cfg.physical_source_cm)
     k = next(j for j, tr in enumerate(ds.trials)

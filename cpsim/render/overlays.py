@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from cpsim import constants
+from cpsim.kinds import KINDS
 
 #: A geom is ghosted when its planned pose is this far from the actual one [m] (centre offset
 #: plus bounding radius times the rotation difference).
@@ -175,16 +176,21 @@ class Overlays:
         for i, p in enumerate(self.perts):
             if active is None or i >= active.shape[1] or not active[k, i]:
                 continue
-            if p["kind"] == "push" and self._bodies[p["label"]] >= 0:
-                self._arrow(scene, data, self._bodies[p["label"]], np.asarray(p["force_n"], float))
-            elif p["kind"] == "hold" and self._sites[p["label"]] >= 0:
-                add_sphere(scene, data.site_xpos[self._sites[p["label"]]], HOLD_RADIUS_M,
-                           HOLD_RGBA)
-            elif p["kind"] == "hold" and self._bodies[p["label"]] >= 0:
-                add_sphere(scene, data.xipos[self._bodies[p["label"]]], HOLD_RADIUS_M, HOLD_RGBA)
-            elif p["kind"] == "joint_hold" and self._joints[p["label"]] >= 0:
-                add_sphere(scene, data.xanchor[self._joints[p["label"]]], 0.7 * HOLD_RADIUS_M,
-                           HOLD_RGBA)
+            # How each kind is drawn is the kind's own choice (Kind.overlay).
+            kind = KINDS.get(p["kind"])
+            style = None if kind is None else kind.overlay
+            body, site, joint = (self._bodies[p["label"]], self._sites[p["label"]],
+                                 self._joints[p["label"]])
+            if style == "arrow" and body >= 0:
+                force = kind.force_at(p, float(self.log["t"][k]))
+                if force is not None:
+                    self._arrow(scene, data, body, force)
+            elif style == "site" and site >= 0:
+                add_sphere(scene, data.site_xpos[site], HOLD_RADIUS_M, HOLD_RGBA)
+            elif style in ("site", "body") and body >= 0:
+                add_sphere(scene, data.xipos[body], HOLD_RADIUS_M, HOLD_RGBA)
+            elif style == "joint" and joint >= 0:
+                add_sphere(scene, data.xanchor[joint], 0.7 * HOLD_RADIUS_M, HOLD_RGBA)
         return n_ghost
 
     def add_ghost(self, scene: mujoco.MjvScene, data: mujoco.MjData, k: int) -> int:

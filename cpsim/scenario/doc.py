@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from cpsim.kinds import KINDS
 from cpsim.scenario.schema import (
     EXTRA_TABLES,
     METRIC_DIRECTIONS,
@@ -80,7 +81,10 @@ def render_markdown() -> str:
             "`start_s` to `stop_s` (a goal switch happens at `start_s`).", "",
             *_table(PERTURBATION_COMMON), ""]
     for kind, fields in PERTURBATION_KINDS.items():
-        out += [f"### kind = `\"{kind}\"`", "", *_table(fields), ""]
+        k = KINDS[kind]
+        where = f"`cpsim/kinds/{k.__module__.rsplit('.', 1)[-1]}.py`"
+        out += [f"### kind = `\"{kind}\"`", "", f"{k.summary} Defined in {where}.", "",
+                *_table(fields), ""]
     out += ["## `[expect]`", "",
             "Bounds on metrics for `cpsim check`: `metric = { min = X, max = Y }` (either or "
             "both), or `diverged = false`. Metrics that may be bounded:", ""]

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from cpsim.errors import ScenarioError
+from cpsim.kinds import KINDS, Checks
 from cpsim.scenario.schema import (
     EXTRA_TABLES,
     METRIC_DIRECTIONS,
@@ -340,7 +341,7 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
         raise chk.fail("policy.goal", policy["goal"], f"{n_dof} angles, one per driven joint "
                        f"({', '.join(policy['joints'])})")
 
-    perts = _perturbations(chk, raw.get("perturbation", []), run["duration_s"], n_dof,
+    perts = _perturbations(chk, raw.get("perturbation", []), run["duration_s"],
                            policy["joints"])
     expect = _expectations(chk, raw.get("expect", {}))
     extra = {name: chk.table(name, raw[name], fields) for name, fields in EXTRA_TABLES.items()
@@ -351,7 +352,23 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
                     source=source, extra=extra)
 
 
-def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
+class _KindChecks(Checks):
+    """The loader's checker as a kind's ``check`` sees it (see cpsim.kinds.base.Checks)."""
+
+    def __init__(self, chk: _Checker, driven: Sequence[str]):
+        self._chk, self.driven = chk, driven
+
+    def fail(self, key: str, value: Any, allowed: str) -> ScenarioError:
+        return self._chk.fail(key, value, allowed)
+
+    def problem(self, key: str, what: str, allowed: str) -> ScenarioError:
+        return self._chk.problem(key, what, allowed)
+
+    def name(self, key: str, value: Any, what: str) -> str:
+        return self._chk.name(key, value, what)
+
+
+def _perturbations(chk: _Checker, raw: Any, duration: float,
                    joints: Sequence[str]) -> list[Perturbation]:
     if not isinstance(raw, list):
         raise chk.fail("perturbation", raw, "an array of tables, written [[perturbation]]")
@@ -370,21 +387,11 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
         if start >= duration:
             raise chk.fail(f"{key}.start_s", start, f"a time before the end of the run "
                            f"({duration:g} s)")
-        if kind == "goal_switch":
+        cls = KINDS[kind]
+        if cls.instantaneous:
             if stop is not None:
-                raise chk.fail(f"{key}.stop_s", stop, "nothing: a goal switch happens at "
-                               "start_s")
-            given = [k for k in ("goal", "target", "target_xyz") if p[k] is not None]
-            if len(given) != 1:
-                raise chk.problem(key, "a goal_switch with " + (" and ".join(given) or "no goal"),
-                                  "exactly one of goal, target, target_xyz")
-            if p["goal"] is not None and len(p["goal"]) != n_dof:
-                raise chk.fail(f"{key}.goal", p["goal"], f"{n_dof} angles, one per driven "
-                               "joint")
-            if p["target"] is not None and any(h not in (-40, -20, 0, 20, 40)
-                                               for h in p["target"]):
-                raise chk.fail(f"{key}.target", p["target"], "two grid coordinates from "
-                               "-40, -20, 0, 20, 40 (cm)")
+                raise chk.fail(f"{key}.stop_s", stop, "nothing: a " + kind.replace("_", " ")
+                               + " happens at start_s")
             stop = start
         else:
             stop = duration if stop is None else stop
@@ -394,27 +401,7 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
             if stop > duration + 1e-12:
                 raise chk.fail(f"{key}.stop_s", stop, f"a time within the run (<= "
                                f"{duration:g} s)")
-        if "body" in p:
-            chk.name(f"{key}.body", p["body"], "body")
-        if "site" in p:
-            chk.name(f"{key}.site", p["site"], "site")
-        if "joint" in p:
-            chk.name(f"{key}.joint", p["joint"], "joint")
-        if kind == "sensor":
-            if p["joints"] is not None:
-                for j, name in enumerate(p["joints"]):
-                    if name not in joints:
-                        raise chk.fail(f"{key}.joints[{j}]", name, "a driven joint: "
-                                       + ", ".join(joints))
-            if p["noise_rad"] == 0 and p["delay_s"] == 0 and p["dropout"] == 0:
-                raise chk.problem(key, "a sensor fault with no effect",
-                                  "noise_rad, delay_s or dropout above 0")
-        if kind == "actuator":
-            for j, name in enumerate(p["joints"]):
-                chk.name(f"{key}.joints[{j}]", name, "joint")
-            if p["strength"] == 1.0 and p["torque_limit_nm"] is None:
-                raise chk.problem(key, "an actuator fault with no effect",
-                                  "strength below 1 or a torque_limit_nm")
+        cls.check(_KindChecks(chk, joints), key, p)
         label = p.pop("label") or f"{kind}{i}"
         out.append(Perturbation(kind=kind, start_s=start, stop_s=stop, label=label,
                                 params=p, index=i))
@@ -423,17 +410,9 @@ def _perturbations(chk: _Checker, raw: Any, duration: float, n_dof: int,
 
 
 def _check_overlaps(chk: _Checker, perts: Sequence[Perturbation]) -> None:
-    """Two holds of one body, two locks of one joint, two pushes of one body may not overlap."""
+    """Two perturbations that act on the same thing (see ``Kind.resource``) may not overlap."""
     def resource(p: Perturbation) -> str | None:
-        if p.kind == "hold":
-            return f"hold:{p.params['site']}"
-        if p.kind == "push":
-            return f"push:{p.params['body']}"
-        if p.kind == "joint_hold":
-            return f"joint_hold:{p.params['joint']}"
-        if p.kind == "sensor":
-            return "sensor"
-        return None
+        return KINDS[p.kind].resource(p.params)
 
     for a_i, a in enumerate(perts):
         for b in perts[a_i + 1:]:

@@ -6,31 +6,10 @@ This table is the single source of truth: the loader validates against it and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from cpsim.fields import REQUIRED, Field
+from cpsim.kinds import KINDS
 
-
-@dataclass(frozen=True)
-class Field:
-    """One key of a scenario table.
-
-    kind: "str", "float", "int", "bool", "floats" (list of numbers), "strs" (list of strings),
-      "path" (a file, relative to the scenario file), or "metric_bounds" (see [expect]).
-    """
-
-    kind: str
-    default: Any
-    unit: str = ""
-    doc: str = ""
-    min: float | None = None
-    max: float | None = None
-    choices: tuple[Any, ...] | None = None
-    length: int | None = None
-    #: True for a lower bound that the value must exceed strictly.
-    exclusive_min: bool = False
-
-
-REQUIRED = object()  # sentinel default: the key must be given
+__all__ = ["REQUIRED", "Field"]  # re-exported: the scenario format's building blocks
 
 RUN = {
     "name": Field("str", None, doc="Scenario name (defaults to the file's stem)."),
@@ -102,60 +81,16 @@ METRICS = {
                           "this close to it.", min=0.0, exclusive_min=True),
 }
 
-# Perturbations: keys common to every kind, then per kind.
+# Perturbations: keys common to every kind, then each kind's own (from the registry of kinds,
+# cpsim.kinds: a kind's module owns its fields).
 PERTURBATION_COMMON = {
-    "kind": Field("str", REQUIRED, doc="Kind of perturbation.",
-                  choices=("hold", "joint_hold", "push", "obstacle", "goal_switch", "sensor",
-                           "actuator")),
+    "kind": Field("str", REQUIRED, doc="Kind of perturbation.", choices=tuple(KINDS)),
     "start_s": Field("float", 0.0, "s", "Onset.", min=0.0),
     "stop_s": Field("float", None, "s", "End (default: end of the run); must follow start_s."),
     "label": Field("str", None, doc="Name used in logs and plots (default: kind and index)."),
 }
 
-PERTURBATION_KINDS: dict[str, dict[str, Field]] = {
-    "hold": {
-        "site": Field("str", "r_palm_site", doc="Site (on the hand) welded in place at onset "
-                      "(seed Fig. 2)."),
-    },
-    "joint_hold": {
-        "joint": Field("str", REQUIRED, doc="Joint locked at its angle at onset."),
-    },
-    "push": {
-        "body": Field("str", "r_hand", doc="Body pushed."),
-        "force_n": Field("floats", [0.0, 0.0, 0.0], "N", "World-frame force.", length=3),
-        "torque_nm": Field("floats", [0.0, 0.0, 0.0], "N m", "World-frame torque.", length=3),
-    },
-    "obstacle": {
-        "shape": Field("str", "box", doc="Geom type.", choices=("box", "sphere", "capsule")),
-        "pos_m": Field("floats", REQUIRED, "m", "Centre, world frame.", length=3),
-        "size_m": Field("floats", [0.05, 0.05, 0.05], "m", "MuJoCo geom size (half-extents).",
-                        min=0.0, exclusive_min=True),
-    },
-    "goal_switch": {
-        "goal": Field("floats", None, "rad", "New goal joint angles, one per driven joint."),
-        "target": Field("floats", None, "cm", "New reaching-grid target (h, v).", length=2,
-                        min=-40, max=40),
-        "target_xyz": Field("floats", None, "m", "New Cartesian target (IK).", length=3),
-    },
-    "sensor": {
-        "noise_rad": Field("float", 0.0, "rad", "Std. dev. of Gaussian noise on the fed-back "
-                           "positions.", min=0.0),
-        "delay_s": Field("float", 0.0, "s", "Delay of the fed-back positions.", min=0.0,
-                         max=1.0),
-        "dropout": Field("float", 0.0, doc="Probability per tick that the reading is lost "
-                         "(the last one is held).", min=0.0, max=1.0),
-        "joints": Field("strs", None, doc="Affected driven joints (default: all driven)."),
-        "affects": Field("str", "both", doc="Who reads the faulty sensor: the policy's "
-                         "coupling, the servo, or both (as on a robot).",
-                         choices=("both", "policy", "controller")),
-    },
-    "actuator": {
-        "joints": Field("strs", REQUIRED, doc="Affected joints."),
-        "strength": Field("float", 1.0, doc="Fraction of the commanded torque delivered.",
-                          min=0.0, max=1.0),
-        "torque_limit_nm": Field("float", None, "N m", "Lowered torque limit.", min=0.0),
-    },
-}
+PERTURBATION_KINDS: dict[str, dict[str, Field]] = {name: k.fields for name, k in KINDS.items()}
 
 TABLES: dict[str, dict[str, Field]] = {
     "run": RUN,
@@ -167,7 +102,7 @@ TABLES: dict[str, dict[str, Field]] = {
 }
 
 #: Optional tables: present only when a scenario uses the part (runner addons, see
-#: ``cpsim.runner.Addon``). A module that adds one registers its fields here.
+#: ``cpsim.sim.addons.Addon``). A module that adds one registers its fields here.
 EXTRA_TABLES: dict[str, dict[str, Field]] = {}
 
 #: Metrics that [expect] may bound and golden files keep, with the direction in which they
@@ -200,3 +135,5 @@ METRIC_DIRECTIONS: dict[str, str] = {
     "peak_contact_force_n": "effect",
     "diverged": "equal",
 }
+for _kind in KINDS.values():  # the kinds' own metrics
+    METRIC_DIRECTIONS.update(_kind.metric_directions)

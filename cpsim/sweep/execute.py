@@ -58,7 +58,7 @@ def run_one(run: RunSpec) -> dict[str, Any]:
     row = _base_row(run)
     t0 = time.perf_counter()
     try:
-        from cpsim.runner import run as run_scenario
+        from cpsim.sim import run as run_scenario
 
         result = run_scenario(run.scenario, seed=run.seed, coupling=run.coupling)
         m = result.metrics
@@ -80,7 +80,7 @@ def run_one(run: RunSpec) -> dict[str, Any]:
 
 def warm_up(scenario: Any = None) -> int:
     """Import the runner (and run a tiny scenario if given) so later runs pay no start-up cost."""
-    from cpsim.runner import run as run_scenario
+    from cpsim.sim import run as run_scenario
 
     if scenario is not None:
         run_scenario(scenario)

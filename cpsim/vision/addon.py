@@ -45,7 +45,7 @@ from cpsim import constants
 from cpsim.errors import InputError, ScenarioError
 from cpsim.ik import solve_ik
 from cpsim.policy_setup import IK_TOL_M, ik_goal
-from cpsim.runner import ADDONS, Addon
+from cpsim.sim import ADDONS, Addon
 from cpsim.vision import schema as _schema  # noqa: F401  (registers [vision])
 from cpsim.vision.cameras import EyeRenderer, camera_at
 from cpsim.vision.gaze import GazeController, look_at
@@ -54,8 +54,8 @@ from cpsim.vision.tracker import LOST, SEARCHING, STATUS_NAMES, TRACKING, Tracke
 from cpsim.vision.triangulate import triangulate
 
 if TYPE_CHECKING:
-    from cpsim.runner import RunResult, Simulation
     from cpsim.scenario.types import Scenario
+    from cpsim.sim import RunResult, Simulation
 
 #: Names given to the props this addon adds to the scene.
 BALL_BODY = "vision_ball"

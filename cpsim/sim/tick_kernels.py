@@ -1,4 +1,4 @@
-"""The closed loop's per-tick glue, compiled: used by ``cpsim.runner.Simulation``.
+"""The closed loop's per-tick glue, compiled: used by ``cpsim.sim.loop.Simulation``.
 
 The per-tick glue of the loop (log rows, divergence check, policy step, reference acceleration,
 damping, clipping, actuator weakness, the actuator map) runs in three compiled calls instead of
@@ -29,7 +29,7 @@ N_I = 15
 _INF = float("inf")
 #: Rows of the runner's work buffer ``RW`` (n_joints wide): actuator strength, goal, gear.
 RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
-#: Return codes of the tick kernels: why a tick ended the run (see ``cpsim.runner.CAUSES``).
+#: Return codes of the tick kernels: why a tick ended the run (see ``cpsim.sim.loop.CAUSES``).
 OK, BAD_STATE, BAD_FED, BAD_PLAN, BAD_TORQUE, MJ_WARNING = range(6)
 
 

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from cpsim.kinds import KINDS
+
 #: Progress r at which a movement counts as done, for phase_delay_s.
 PHASE_DONE = 0.95
 #: Window after the end of the last perturbation over which post-release behaviour is measured [s].
@@ -113,6 +115,10 @@ def compute_metrics(log: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[st
     top["coupling"] = bool(meta["coupling"])
     top["scenario"] = meta["name"]
     top["seed"] = int(meta["seed"])
+    for info in meta["perturbations"]:  # each kind's own metrics
+        kind = KINDS.get(info["kind"])
+        if kind is not None:
+            top.update(kind.metrics(log, meta, info))
     top["per_joint"] = {
         name: {**joint_measures(t, q[:, i], plan[:, i], goal[:, i], tau[:, i], sat[:, i], tol),
                "deviation_max_rad": float(np.abs(dev[:, i]).max())}
