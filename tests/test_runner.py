@@ -91,7 +91,8 @@ def test_run_writes_metrics_log_and_plot(tmp_path, capsys):
     assert main(["run", "reach", "--out", str(out), "--set", "run.duration_s=1.5"]) == 0
     printed = capsys.readouterr().out
     assert str(out) in printed and "tracking rms" in printed
-    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "metrics.json", "plot.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "metrics.json", "plot.png",
+                                                     "run.json"]
     m = json.loads((out / "metrics.json").read_text())
     for key in ("tracking_rms_rad", "tracking_max_rad", "goal_error_rad", "time_to_goal_s",
                 "peak_torque_nm", "torque_rms_nm", "saturation_fraction", "phase_delay_s",
