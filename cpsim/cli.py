@@ -202,7 +202,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"cpsim {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, run.json, plot.png")
+    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, run.json, "
+                       "plot.png")
     r.add_argument("scenario", help="a scenario file, or the name of a shipped one (cpsim list)")
     r.add_argument("--out", help="output folder (default: out/<scenario name>)")
     r.add_argument("--no-coupling", action="store_true", help="run without the coupling terms")

@@ -105,6 +105,9 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
         if not r or (len(r) == 1 and not r[0].strip()):
             raise InputError(f"{path}: line {line} is blank; allowed: one row per sample, "
                              "no blank or comment lines")
+        if r[0].lstrip().startswith("#"):
+            raise InputError(f"{path}: line {line} is a comment; allowed: one row per sample, "
+                             "no blank or comment lines")
         if len(r) != len(header):
             raise InputError(f"{path}: line {line} has {len(r)} values for {len(header)} "
                              "columns")

@@ -121,7 +121,9 @@ def check_log(path: Path, log: dict[str, np.ndarray], meta: Any) -> None:
         ok = (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
               and v > 0) if kind is float else isinstance(v, kind)
         if not ok:
-            raise _fail(path, f"meta.{key} is {_short(v)}, not {kind.__name__}")
+            want = "a number > 0" if kind is float else {str: "a string", list: "a list",
+                                                          bool: "true or false"}[kind]
+            raise _fail(path, f"meta.{key} is {_short(v)}, not {want}")
     joints, driven, perts = meta["joints"], meta["driven"], meta["perturbations"]
     if not all(isinstance(j, str) for j in joints) or len(set(joints)) != len(joints):
         raise _fail(path, "meta.joints is not a list of distinct names")
