@@ -171,8 +171,12 @@ def cmd_fit(args: argparse.Namespace) -> int:
     yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
     rng = np.ptp(y, axis=0)
     nrmse = np.sqrt(np.mean((yi - y) ** 2, axis=0)) / np.where(rng > 0, rng, 1.0)
-    with atomic_file(args.out) as tmp:
-        pol.save(tmp)
+    try:
+        with atomic_file(args.out) as tmp:
+            pol.save(tmp)
+    except ValueError:  # JSON refuses NaN: the fit did not converge to finite numbers
+        raise InputError(f"{args.demo}: the fitted policy is not finite; allowed: a demo "
+                         "whose values and steps a fit can follow") from None
     names = joints or [f"dof{i}" for i in range(y.shape[1])]
     print(f"wrote {args.out}: {pol.kind}, {pol.n_dof} DOF x {pol.n_basis} basis ({args.method})")
     for n, e in zip(names, nrmse, strict=True):

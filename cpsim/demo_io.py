@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cpsim.errors import InputError
-from cpsim.limits import MAX_SAMPLES
+from cpsim.limits import MAX_ANGLE_RAD, MAX_DURATION_S, MAX_SAMPLES
 
 #: Accepted names of the time column of a CSV demo.
 TIME_COLUMNS = ("t", "time", "time_s")
@@ -48,6 +48,14 @@ def read_demo(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[str] | Non
                          ".csv, .npz")
     if len(t) > MAX_SAMPLES:
         raise InputError(f"{path}: {len(t)} samples; allowed: at most {MAX_SAMPLES}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        raise InputError(f"{path}: a value is NaN or infinite; allowed: finite numbers")
+    if len(t) and t[-1] - t[0] > MAX_DURATION_S:
+        raise InputError(f"{path}: the demo lasts {t[-1] - t[0]:.3g} s; allowed: at most "
+                         f"{MAX_DURATION_S:g} s (the longest run)")
+    if y.size and np.abs(y).max() > MAX_ANGLE_RAD:
+        raise InputError(f"{path}: a joint angle of {np.abs(y).max():.3g} rad; allowed: at "
+                         f"most {MAX_ANGLE_RAD:g} rad in magnitude")
     return t, y, joints
 
 

@@ -21,6 +21,9 @@ MAX_DURATION_S = float(RUN["duration_s"].max)
 #: Most samples of a trajectory (a log, a fit's rollout, a demo): the longest run in physics
 #: steps (600 s at 1 ms = 600 000), plus its first sample.
 MAX_SAMPLES = round(MAX_DURATION_S / PHYSICS_DT_S) + 1
+#: Largest joint angle a demonstration may hold [rad]: about 160 turns. Anything larger is a
+#: unit error or a corrupt file, and overflows the fit's derivatives.
+MAX_ANGLE_RAD = 1e3
 #: Most runs of one sweep: 10^5 runs plan in about 10 s and take about a day on 2 cores.
 MAX_RUNS = 100_000
 

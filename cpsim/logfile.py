@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from cpsim.errors import CpsimError
-from cpsim.limits import MAX_SAMPLES
+from cpsim.limits import MAX_DURATION_S, MAX_SAMPLES
 
 #: Metadata that differs between two runs of the same scenario and seed: kept out of log.npz.
 RUN_INFO_KEYS = ("wall_time_s",)
@@ -157,6 +157,9 @@ def check_log(path: Path, log: dict[str, np.ndarray], meta: Any) -> None:
         shape = "missing" if t is None else f"{t.dtype} {t.shape}"
         raise _fail(path, f"t is {shape}, not 1 to {MAX_SAMPLES} floats")
     n, dt = len(t), float(meta["dt"])
+    if (n - 1) * dt > MAX_DURATION_S + dt:  # bounds the frames of a video of the log
+        raise _fail(path, f"{n} steps of {dt:g} s last {(n - 1) * dt:.3g} s; at most "
+                    f"{MAX_DURATION_S:g} s (the longest run)")
     if not np.allclose(t, np.arange(n) * dt, rtol=1e-9, atol=1e-9 * dt):
         raise _fail(path, f"t is not the times of {n} steps of meta.dt = {dt:g} s")
     widths = {"J": len(joints), "D": len(driven), "P": len(perts)}

@@ -198,7 +198,10 @@ def test_fit_refuses_absurd_sizes_before_allocating(tmp_path, demo, capsys):
             f"at most {limits.MAX_SAMPLES}")
     coarse = tmp_path / "coarse.csv"
     coarse.write_text("t,R_SFE\n" + "".join(f"{k * 1e6},{0.1 * k}\n" for k in range(20)))
-    refused(capsys, ["fit", coarse, "--out", out], "over the demo's 1.9e+07 s: steps: 1.9e+10")
+    refused(capsys, ["fit", coarse, "--out", out], "the demo lasts 1.9e+07 s; allowed: at most "
+            "600 s (the longest run)")
+    # Long but legitimate demos are refused only when --dt asks for too many rollout steps.
+    refused(capsys, ["fit", demo, "--out", out, "--dt", "1e-7"], "steps: 1e+07")
     refused(capsys, ["fit", demo, "--out", out, "--n-basis", "100000"],
             "--n-basis: 100000; allowed: at most 200 (the scenario maximum of policy.n_basis)")
     assert not out.exists()
@@ -395,3 +398,47 @@ def test_the_same_scenario_and_seed_give_a_byte_identical_log(tmp_path, capsys):
     assert main(["run", str(sc), "--out", str(tmp_path / "d"), "--seed", "4"]) == 0
     assert subprocess.run(["cmp", "-s", str(tmp_path / "c" / "log.npz"),
                            str(tmp_path / "d" / "log.npz")]).returncode == 1
+
+
+# -- what the fuzzer found (tests/test_fuzz.py), kept as regressions ------------------------------
+
+@pytest.mark.parametrize("edit, needle", [
+    ({"kind": ["cp2001"]}, "unknown kind ['cp2001']"),  # was TypeError: unhashable type
+    ({"n_dof": True}, "n_dof and n_basis must be positive integers"),
+    ({"format_version": True}, "unknown format_version True"),
+])
+def test_policy_fields_of_the_wrong_type_are_refused(tmp_path, edit, needle):
+    t = np.linspace(0, 1, 50)
+    data = {"format_version": 1, **fit(t, min_jerk(t, np.zeros(1), np.ones(1)),
+                                       n_basis=5).to_dict(), **edit}
+    (tmp_path / "p.json").write_text(json.dumps(data))
+    with pytest.raises(PolicyFileError, match="p.json: ") as e:
+        load_policy(tmp_path / "p.json")
+    assert needle in str(e.value)
+
+
+def test_a_policy_with_a_zero_width_is_refused(tmp_path):
+    t = np.linspace(0, 1, 50)
+    data = {"format_version": 1, **fit(t, min_jerk(t, np.zeros(1), np.ones(1)),
+                                       n_basis=5).to_dict()}
+    data["widths"][2] = 0.0  # was accepted, then divided by zero in every step
+    (tmp_path / "p.json").write_text(json.dumps(data))
+    with pytest.raises(PolicyFileError, match="widths has a value <= 0; allowed: widths > 0"):
+        load_policy(tmp_path / "p.json")
+
+
+@pytest.mark.parametrize("value", ["[{}, false]", "[[1], [2]]"])
+def test_sweep_lists_of_tables_are_refused_not_hashed(tmp_path, capsys, value):
+    f = tmp_path / "s.toml"
+    for key in ("coupling", "seeds"):
+        f.write_text(f'[sweep]\nscenario = "hold"\n{key} = {value}\n')
+        refused(capsys, ["sweep", f, "--plan"], f"sweep.{key}: got")
+
+
+def test_a_demo_with_an_absurd_angle_is_refused(tmp_path, demo, capsys):
+    lines = demo.read_text().splitlines()
+    lines[1] = "0.0,1e308,0.0"  # was a traceback: the fit overflowed to NaN, JSON refused it
+    demo.write_text("\n".join(lines) + "\n")
+    refused(capsys, ["fit", demo, "--out", tmp_path / "p.json"],
+            "a joint angle of 1e+308 rad; allowed: at most 1000 rad in magnitude")
+    assert not (tmp_path / "p.json").exists()

@@ -31,7 +31,7 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
     if not isinstance(data, dict):
         raise PolicyFileError(f"{where}: expected a JSON object, got {type(data).__name__}")
     ver = data.get("format_version")
-    if ver not in SUPPORTED_VERSIONS:
+    if not _integer(ver) or ver not in SUPPORTED_VERSIONS:
         raise PolicyFileError(
             f"{where}: unknown format_version {ver!r}; supported: {list(SUPPORTED_VERSIONS)}"
         )
@@ -39,10 +39,10 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
     if missing:
         raise PolicyFileError(f"{where}: missing key(s) {missing}")
     kind = data["kind"]
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:  # (a list or table is not hashable)
         raise PolicyFileError(f"{where}: unknown kind {kind!r}; valid kinds: {sorted(KINDS)}")
     n, N = data["n_dof"], data["n_basis"]
-    if not (isinstance(n, int) and isinstance(N, int) and n >= 1 and N >= 1):
+    if not (_integer(n) and _integer(N) and n >= 1 and N >= 1):
         raise PolicyFileError(
             f"{where}: n_dof and n_basis must be positive integers; got {n!r}, {N!r}"
         )
@@ -82,7 +82,7 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
     try:
         return cls(
             weights_=arr("weights", (n, N)), start=arr("start", (n,)), goal=arr("goal", (n,)),
-            centers=arr("centers", (N,)), widths=arr("widths", (N,)),
+            centers=arr("centers", (N,)), widths=_positive(arr("widths", (N,)), "widths", where),
             time_scale_=data["time_scale"], fit_time_scale=data["fit_time_scale"],
             duration=data["duration"], gains=dict(gains), alpha_py_=data["alpha_py"],
             alpha_pr_=data["alpha_pr"], integrator_=data.get("integrator", "rk4"),
@@ -92,6 +92,16 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
         # A value of the wrong type (a list for a scale, a string for a gain) fails in the
         # constructor's arithmetic: still a defect of the file.
         raise PolicyFileError(f"{where}: {' '.join(str(exc).split())}") from None
+
+
+def _positive(a: np.ndarray, key: str, where: str) -> np.ndarray:
+    if not np.all(a > 0):  # a zero width divides by zero in every basis function
+        raise PolicyFileError(f"{where}: {key} has a value <= 0; allowed: widths > 0")
+    return a
+
+
+def _integer(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def load_policy(path: Any) -> Any:

@@ -271,8 +271,10 @@ def _seeds(chk: _Check, raw: Any) -> tuple[int, ...]:
         if not 1 <= raw <= MAX_RUNS:
             raise chk.fail("sweep.seeds", raw, f"{allowed}; at most {MAX_RUNS} runs")
         return tuple(range(raw))
-    if (not isinstance(raw, list) or not raw or len(set(raw)) != len(raw)
-            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw)):
+    # (the types first: a list holding a table or a list is not hashable, so set() fails)
+    if (not isinstance(raw, list) or not raw
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw)
+            or len(set(raw)) != len(raw)):
         raise chk.fail("sweep.seeds", raw, allowed)
     return tuple(raw)
 
@@ -282,8 +284,8 @@ def _coupling(chk: _Check, raw: Any) -> tuple[bool | None, ...]:
         return (None,)
     if isinstance(raw, bool):
         return (raw,)
-    if (not isinstance(raw, list) or not raw or len(set(raw)) != len(raw)
-            or not all(isinstance(c, bool) for c in raw)):
+    if (not isinstance(raw, list) or not raw or not all(isinstance(c, bool) for c in raw)
+            or len(set(raw)) != len(raw)):
         raise chk.fail("sweep.coupling", raw, "true, false, or a list of them, e.g. "
                        "[true, false]")
     return tuple(raw)
