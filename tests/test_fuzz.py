@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import event, given
 from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
 
 from cpsim.cli import main
 from cpsim.errors import CpsimError
@@ -163,6 +164,8 @@ def cli(argv: list[Any]) -> tuple[int, str]:
         except _Accepted:
             rc = 0
     text = err.getvalue()
+    if currently_in_test_context():  # --hypothesis-show-statistics: cases per outcome
+        event(f"exit {rc}")
     assert rc in (0, 1, 2), text
     assert "Traceback" not in text, text
     if rc == 2:
