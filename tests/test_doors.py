@@ -134,6 +134,15 @@ def test_truncated_npz_is_one_line_for_render_fit_and_a_scenario(tmp_path, demo,
     assert not (tmp_path / "v.mp4").exists() and not (tmp_path / "o").exists()
 
 
+def test_a_truncated_dataset_is_refused_before_reproduce_makes_its_folder(tmp_path, capsys):
+    cut = tmp_path / "ds.npz"
+    np.savez(cut, t=np.zeros(3))
+    cut.write_bytes(cut.read_bytes()[:100])
+    refused(capsys, ["reproduce", "--dataset", cut, "--out", tmp_path / "paper"], cut,
+            "not a cpsim reaching dataset")
+    assert not (tmp_path / "paper").exists()
+
+
 # -- foreign content ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("edit, needle", [

@@ -56,12 +56,13 @@ def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
     t0 = time.perf_counter()
     show = progress or (lambda _m: None)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     tm: dict[str, float] = {}
-    if dataset_path is not None:
+    if dataset_path is not None:  # read (and refuse) it before the folder is made
         show(f"reading the dataset {dataset_path}")
         ds = load_dataset(dataset_path)
+        out.mkdir(parents=True, exist_ok=True)
     else:
+        out.mkdir(parents=True, exist_ok=True)
         show(f"making the reaching dataset (seed {seed})")
         ds = make_dataset(seed)
         save_dataset(ds, out / "dataset.npz")

@@ -56,6 +56,8 @@ the dataset is bit-identical for a seed.
 from __future__ import annotations
 
 import csv
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -546,5 +548,8 @@ def load_dataset(path: str | Path) -> Dataset:
             return Dataset(trials=tuple(trials), labels_cm=z["grid_cm"].copy(),
                            points=z["grid_xyz"].copy(), seed=int(z["seed"]),
                            joints=tuple(str(j) for j in z["joints"]), rate_hz=float(z["rate_hz"]))
-    except (KeyError, OSError, ValueError) as e:
-        raise InputError(f"{path}: not a cpsim reaching dataset ({e})") from None
+    except (KeyError, OSError, ValueError, IndexError, EOFError, zipfile.BadZipFile,
+            zlib.error) as e:
+        msg = " ".join(str(e).split())[:120]
+        raise InputError(f"{path}: not a cpsim reaching dataset ({type(e).__name__}: {msg}); "
+                         "allowed: an NPZ written by cpsim dataset") from None

@@ -209,7 +209,11 @@ class ResultsTable:
 
 def read_results(path: str | Path) -> list[dict[str, Any]]:
     """All complete rows of a results CSV, values decoded (numbers, booleans, None, lists)."""
-    text = Path(path).read_text()
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise CpsimError(f"{path}: byte {e.start} is not UTF-8; allowed: a results.csv "
+                         "written by cpsim sweep") from None
     if not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
     rows = list(csv.reader(io.StringIO(text)))
