@@ -29,11 +29,14 @@ TINY_SWEEP = ('[sweep]\nscenario = "short.toml"\nname = "tiny"\n[[vary]]\n'
 
 
 def refused(capsys, argv, *needles):
-    """Run the CLI; assert exit 2 and one stderr line holding every needle; return it."""
+    """Run the CLI; assert exit 2 and a last stderr line holding every needle; return it."""
     rc = main([str(a) for a in argv])
     err = capsys.readouterr().err.strip()
     assert rc == 2, err
-    assert "\n" not in err and "Traceback" not in err, err
+    assert "Traceback" not in err, err
+    # Progress lines may come first; the error is the one last line.
+    err = err.splitlines()[-1]
+    assert err.startswith("cpsim: error: "), err
     for n in needles:
         assert str(n) in err, err
     return err
