@@ -175,8 +175,12 @@ def cmd_fit(args: argparse.Namespace) -> int:
     yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
     rng = np.ptp(y, axis=0)
     nrmse = np.sqrt(np.mean((yi - y) ** 2, axis=0)) / np.where(rng > 0, rng, 1.0)
-    with atomic_file(args.out) as tmp:
-        pol.save(tmp)
+    try:
+        with atomic_file(args.out) as tmp:
+            pol.save(tmp)
+    except ValueError:  # JSON refuses NaN: the fit did not converge to finite numbers
+        raise InputError(f"{args.demo}: the fitted policy is not finite; allowed: a demo "
+                         "whose values and steps a fit can follow") from None
     names = joints or [f"dof{i}" for i in range(y.shape[1])]
     print(f"wrote {args.out}: {pol.kind}, {pol.n_dof} DOF x {pol.n_basis} basis ({args.method})")
     for n, e in zip(names, nrmse, strict=True):
@@ -206,7 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"cpsim {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, plot.png")
+    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, run.json, "
+                       "plot.png")
     r.add_argument("scenario", help="a scenario file, or the name of a shipped one (cpsim list)")
     r.add_argument("--out", help="output folder (default: out/<scenario name>)")
     r.add_argument("--no-coupling", action="store_true", help="run without the coupling terms")

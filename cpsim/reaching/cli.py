@@ -57,18 +57,19 @@ def reproduce(out: str | Path, seed: int = 0, physical: bool = True,
     t0 = time.perf_counter()
     show = progress or (lambda _m: None)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     tm: dict[str, float] = {}
+    ds = None
+    if dataset_path is not None:  # read (and refuse) it before the folder is made
+        show(f"reading the dataset {dataset_path}")
+        ds = load_dataset(dataset_path)
+    out.mkdir(parents=True, exist_ok=True)
     cfg = Config(physical=physical)
     others = list(range(seed + 1, seed + n_seeds))
     if others:
         show(f"over seeds: starting dataset seeds {others[0]}-{others[-1]} in worker processes")
     pool, futures = start_seeds(others, cfg, workers)
     try:
-        if dataset_path is not None:
-            show(f"reading the dataset {dataset_path}")
-            ds = load_dataset(dataset_path)
-        else:
+        if ds is None:
             show(f"making the reaching dataset (seed {seed})")
             ds = make_dataset(seed)
             save_dataset(ds, out / "dataset.npz")
