@@ -98,6 +98,11 @@ class _Checker:
             if len(set(value)) != len(value):
                 raise self.fail(key, value, "a list without repeats")
             return list(value)
+        if kind == "tables":
+            if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+                raise self.fail(key, value, "a list of tables with the keys "
+                                + ", ".join(spec.fields))
+            return [self.table(f"{key}.{i}", v, spec.fields) for i, v in enumerate(value)]
         raise AssertionError(f"unknown field kind {kind}")  # a bug in the schema, not input
 
     def name(self, key: str, value: Any, what: str) -> str:
@@ -150,7 +155,7 @@ class _Checker:
 
 _KIND_NOUNS = {"str": "a string", "path": "a file path", "bool": "true or false",
                "float": "a number", "int": "an integer", "floats": "a list of numbers",
-               "strs": "a list of strings"}
+               "strs": "a list of strings", "tables": "a list of tables"}
 
 
 def _describe(spec: Field) -> str:

@@ -15,7 +15,8 @@ class Field:
     """One key of a scenario table.
 
     kind: "str", "float", "int", "bool", "floats" (list of numbers), "strs" (list of strings),
-      "path" (a file, relative to the scenario file), or "metric_bounds" (see [expect]).
+      "path" (a file, relative to the scenario file), "tables" (a list of tables with the keys
+      ``fields``), or "metric_bounds" (see [expect]).
     """
 
     kind: str
@@ -28,6 +29,8 @@ class Field:
     length: int | None = None
     #: True for a lower bound that the value must exceed strictly.
     exclusive_min: bool = False
+    #: Keys of each item of a "tables" field (a list of tables).
+    fields: Any = None
 
 
 REQUIRED = object()  # sentinel default: the key must be given

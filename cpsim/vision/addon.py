@@ -1,36 +1,44 @@
 """The runner addon of the [vision] table: the ball, the eye cameras, the goal from vision.
 
 Per control tick (``tick``, before the policy steps): the ball moves if it is scheduled to;
-at the camera rate both eyes render, the ball is segmented and triangulated, the tracker
-filters the measurement, the gaze controller updates the eye/neck posture, and the right
-fingertip's IK goal at the estimate goes to the policy.
+at the camera rate both eyes render, every orange-ish blob is segmented, stereo-consistent
+pairs are triangulated (:mod:`.stereo`), the tracker picks the one that is the ball, the gaze
+controller updates the eye/neck posture, and the right fingertip's IK goal at the estimate
+goes to the policy.
 
 Goal policy (documented behaviour):
 - until the ball is first seen the policy *waits*: its goal is the start posture, so the arm
-  does not move;
+  does not move; meanwhile the eyes and neck *search* (a scan over the workspace,
+  :class:`.gaze.ScanPattern`) and saccade towards a blob clipped at the image edge;
 - at the first estimate the movement starts: the policy is reset from its current plan
   towards the IK goal, so the full learned movement (phase from 0) is used;
 - afterwards every move of the estimate by more than ``goal_update_m`` changes the goal on
   line (``Simulation.set_goal``, the paper's goal modulation);
-- a measurement is used only when both eyes see the whole ball (blob not at the image border,
-  area at least ``min_area_ratio`` of what the ball should cover at its triangulated distance)
-  and the two rays pass within ``max_ray_gap_m``; otherwise the tracker holds its last
-  estimate and, after ``lost_after_s``, reports the target lost. An estimate that IK cannot
-  reach is not sent. So the arm never reaches for garbage: at worst it keeps going towards
-  the last good estimate;
+- a measurement is a stereo candidate (both blobs whole, rays within ``max_ray_gap_m``, the
+  size a ball of ``ball_radius_m`` has at the triangulated distance) that the track accepts;
+  several ball-like candidates that the track cannot tell apart are *ambiguous*: no
+  measurement, the arm holds, the status says ``ambiguous``. An estimate that IK cannot reach
+  is not sent. So the arm never reaches for garbage or a distractor;
 - at the end of a reach the robot's own hand covers part of the ball. While the fingertip
-  (known from the joint angles) is within ``hand_zone_m`` of the estimate, a ball that is not
-  fully seen is taken as covered by the hand: the estimate is held and no loss is reported
-  (such frames are counted apart, ``vision.frames_own_hand_in_front``). A real occlusion that
-  starts while the hand is that close is therefore not reported as a loss.
+  (known from the joint angles) is within ``hand_zone_m`` of the predicted ball, a frame
+  without a measurement is taken as covered by the hand only when each eye still shows a
+  blob inside the predicted disc of the ball (or, for one eye, the fingertip projects onto
+  it); the estimate is then held, but not refreshed: it is as old as the last measurement.
 
-Metrics: ``ball_estimate_error_m`` is |estimate - ball| at the last camera frame and
-``ball_estimate_rms_m`` its RMS over the frames since the first sight (both include the lag
-after a move); ``hand_to_ball_m`` is |fingertip - ball| at the end; ``frames_lost`` counts the
-camera frames without a stereo measurement, except those with the own hand in front; the
-``vision`` dict holds the loss report (``target_lost``: intervals from the last good frame to
-the next, when each was declared, the cameras that missed the ball, the action taken) and
-counts by reason.
+Ground truth (segmentation rendering, :mod:`.truth`; never an input to the policy): at each
+frame without a measurement (every frame with ``truth_every_frame``) both eyes are also
+rendered as geom ids, and the ball's silhouette is classified as visible, occluded by the
+robot ("hand"), by a prop (eye patch, distractor, obstacle) or out of view.
+
+Metrics: ``ball_found``; ``ball_acquired_s`` (first stereo fix, None if never);
+``search_time_s`` (time the gaze spent searching); ``target_reached`` (found and the fingertip
+within ``REACH_TOL_M`` of the ball at the end); ``failure`` (one line, None when fine);
+``ball_estimate_error_m`` is |estimate - ball| at the last camera frame and
+``ball_estimate_rms_m`` its RMS over the frames since the first fix; ``hand_to_ball_m`` is
+|fingertip - ball| at the end; ``frames_lost`` counts the camera frames after the first fix
+without a measurement that the ground truth does not explain as the robot's own hand in
+front. The ``vision`` dict holds the loss report (``losses``: ground-truth intervals with their
+causes; ``target_lost``: the tracker's own view), re-acquisitions, counts by cause.
 """
 
 from __future__ import annotations
@@ -42,16 +50,17 @@ import mujoco
 import numpy as np
 
 from cpsim import constants
-from cpsim.errors import InputError, ScenarioError
+from cpsim.errors import ScenarioError
 from cpsim.ik import solve_ik
 from cpsim.policy_setup import IK_TOL_M, ik_goal
 from cpsim.runner import ADDONS, Addon
 from cpsim.vision import schema as _schema  # noqa: F401  (registers [vision])
-from cpsim.vision.cameras import EyeRenderer, camera_at
-from cpsim.vision.gaze import GazeController, look_at
-from cpsim.vision.segment import ColourThreshold, Detection, detect
-from cpsim.vision.tracker import LOST, SEARCHING, STATUS_NAMES, TRACKING, Tracker
-from cpsim.vision.triangulate import triangulate
+from cpsim.vision.cameras import EyeRenderer, PinholeCamera, camera_at
+from cpsim.vision.gaze import GazeController, ScanPattern, look_at
+from cpsim.vision.segment import ColourThreshold, Detection, blobs
+from cpsim.vision.stereo import Candidate, expected_area_px, match
+from cpsim.vision.tracker import AMBIGUOUS, LOST, STATUS_NAMES, TRACKING, Tracker
+from cpsim.vision.truth import EyeTruth, detection_scores, eye_truth
 
 if TYPE_CHECKING:
     from cpsim.runner import RunResult, Simulation
@@ -74,6 +83,14 @@ BALL_RGBA = (1.0, 0.45, 0.05, 1.0)
 HAND_AREA_RATIO = 0.97
 #: Tries to draw a reachable random ball position.
 _DRAWS = 50
+#: The target is reached when the fingertip ends this close to the ball [m].
+REACH_TOL_M = 0.03
+#: Distractor spheres: body and geom names (index appended).
+DISTRACTOR_BODY = "vision_distractor"
+#: The own-hand rule: a partial blob explains a missing ball when this fraction of its pixels
+#: lies inside the predicted disc of the ball widened by DISC_MARGIN (of its radius).
+INSIDE_FRACTION = 0.9
+DISC_MARGIN = 0.3
 
 
 class VisionAddon(Addon):
@@ -118,6 +135,11 @@ class VisionAddon(Addon):
         ball.add_geom(name=BALL_GEOM, type=mujoco.mjtGeom.mjGEOM_SPHERE,
                       size=[v["ball_radius_m"], 0, 0], material="vision_ball_mat",
                       rgba=list(BALL_RGBA), contype=0, conaffinity=0, group=0)
+        for i, dist in enumerate(v["distractors"]):
+            body = spec.worldbody.add_body(name=f"{DISTRACTOR_BODY}_{i}", pos=dist["pos_m"])
+            body.add_geom(name=f"{DISTRACTOR_BODY}_{i}_geom", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[dist["radius_m"], 0, 0], rgba=[*dist["colour"], 1.0],
+                          contype=0, conaffinity=0, group=0)
         for eye in CAMERAS:
             # 5 cm in front of the camera (beyond the near clipping plane), large enough to
             # fill the eye's whole field of view.
@@ -145,16 +167,20 @@ class VisionAddon(Addon):
         d.mocap_pos[self.mocap] = self.start_xyz
         sim.target_xyz = self.start_xyz.copy()
 
-        # Start looking at the middle of the reaching workspace (where a ball is expected).
+        # Start looking at the middle of the reaching workspace (where a ball is expected);
+        # with gaze = false the eyes stay there.
         _, points = robot.reach_targets()
+        centre = points.mean(axis=0)
         self.gaze = GazeController(robot) if v["gaze"] else None
-        held = sim.controller.posture.copy()
-        if self.gaze is not None:
-            held = look_at(robot, held, points.mean(axis=0), self.cam, self.gaze)
-            d.qpos[robot.qpos_adr] = held
-            sim.controller.set_posture(held)
+        held = look_at(robot, sim.controller.posture.copy(), centre, self.cam)
+        d.qpos[robot.qpos_adr] = held
+        sim.controller.set_posture(held)
         mujoco.mj_forward(m, d)
         self.held, self.gaze_target = held, held.copy()
+        self.scan = (ScanPattern(robot, held, centre, self.cam, self.gaze)
+                     if self.gaze is not None else None)
+        self.searching_since: float | None = 0.0
+        self.search_time_s = 0.0
 
         # The policy waits at its start until the ball is seen.
         self.start_q = sim.posture[sim.driven_idx].copy()
@@ -168,6 +194,12 @@ class VisionAddon(Addon):
         self.hand_frames = 0
         self.area_gain: dict[str, float | None] = {e: None for e in CAMERAS}
         self.tip = m.site(constants.R_FINGERTIP).id
+        self.ball_geom = m.geom(BALL_GEOM).id
+        # The robot's own body, for the ground truth (the eye patches are props).
+        root = m.body(constants.PELVIS).id
+        self.robot_geoms = m.body_rootid[m.geom_bodyid] == root
+        for g in PATCH_GEOM.values():
+            self.robot_geoms[m.geom(g).id] = False
 
         n = sim.n_ticks
         self.frame_period_s = 1.0 / v["camera_hz"]
@@ -183,7 +215,12 @@ class VisionAddon(Addon):
         self.log_occluded = np.zeros((n, 2), dtype=bool)
         self._uv = np.full((2, 2), np.nan)
         self._area = np.zeros(2, dtype=np.int32)
-        self.frames: list[tuple[float, np.ndarray | None, np.ndarray, bool]] = []
+        #: Per camera frame: (t, estimate or None, true ball, measured, status, truth cause of a
+        #: missing measurement or None, missing eyes).
+        self.frames: list[tuple] = []
+        #: Detector precision and recall per eye and frame (with truth_every_frame).
+        self.scores: list[tuple[float, float]] = []
+        self.wrong_object = 0
         self.renderer = EyeRenderer(m, self.w, self.h)
 
     def _reachable(self, sim: Simulation, xyz: np.ndarray, key: str) -> np.ndarray:
@@ -253,101 +290,184 @@ class VisionAddon(Addon):
         self.log_occluded[k] = [e in self.occluded(t) for e in CAMERAS]
 
     def _frame(self, sim: Simulation, k: int, t: float) -> None:
-        m, d = sim.model, sim.data
+        m, d, v = sim.model, sim.data, self.table
         if self.renderer is None:  # log() closed it: the run is over
             return
         covered = self.occluded(t)
-        dets: dict[str, Detection | None] = {}
-        cams = {}
-        for i, eye in enumerate(CAMERAS):
-            shown = (PATCH_GROUP[eye],) if eye in covered else ()
-            img = self.renderer.render(d, self.cam[eye], shown)
-            det = detect(img, self.threshold, self.table["min_area_px"])
-            dets[eye], cams[eye] = det, camera_at(m, d, self.cam[eye], self.w, self.h)
-            self._uv[i] = (det.u, det.v) if det else (np.nan, np.nan)
-            self._area[i] = det.area_px if det else 0
+        shown = {e: (PATCH_GROUP[e],) if e in covered else () for e in CAMERAS}
+        found: dict[str, list[Detection]] = {}
+        labels: dict[str, np.ndarray] = {}
+        segs: dict[str, np.ndarray] = {}
+        cams: dict[str, PinholeCamera] = {}
+        for eye in CAMERAS:
+            if v["truth_every_frame"]:
+                img, segs[eye] = self.renderer.render_with_segments(d, self.cam[eye], shown[eye])
+            else:
+                img = self.renderer.render(d, self.cam[eye], shown[eye])
+            found[eye], labels[eye] = blobs(img, self.threshold, v["min_area_px"])
+            cams[eye] = camera_at(m, d, self.cam[eye], self.w, self.h)
         # The ball as rendered: geoms are placed at the last step's kinematics.
         truth = d.xpos[self.ball_body].copy()
-        est = self.tracker.estimate
-        tip = d.site_xpos[self.tip]
-        hand_near = est is not None and np.linalg.norm(tip - est) < self.table["hand_zone_m"]
-        z, reason, full = self._measure(dets, cams, hand_near)
-        missed = tuple(e for e in CAMERAS if not full[e])
-        for e in missed:
-            self.missed[e] += 1
+        tr = self.tracker
+        pred = tr.predict(t)
+        tip = d.site_xpos[self.tip].copy()
+        hand_near = pred is not None and np.linalg.norm(tip - pred) < v["hand_zone_m"]
+
+        cands, partial = match(found["right"], found["left"], cams, v["ball_radius_m"],
+                               v["max_ray_gap_m"], v["min_area_ratio"])
+        if hand_near:
+            # The hand creeps over the ball: stricter than min_area_ratio, relative to the
+            # area ratio measured while the hand was away.
+            keep = []
+            for c in cands:
+                small = [e for i, e in enumerate(CAMERAS) if self.area_gain[e]
+                         and c.area_ratio[i] < HAND_AREA_RATIO * self.area_gain[e]]
+                partial.update(small)
+                if not small:
+                    keep.append(c)
+            cands = keep
+        idx, ambiguous = tr.choose(t, [c.point for c in cands])
+        chosen: Candidate | None = cands[idx] if idx is not None else None
+        z = None if chosen is None else chosen.point
+        if chosen is not None and not hand_near:
+            for i, e in enumerate(CAMERAS):
+                g = self.area_gain[e]
+                self.area_gain[e] = (chosen.area_ratio[i] if g is None
+                                     else 0.8 * g + 0.2 * chosen.area_ratio[i])
+        seen = {"right": chosen.right, "left": chosen.left} if chosen is not None else \
+            {e: None for e in CAMERAS}
+        for i, e in enumerate(CAMERAS):
+            det = seen[e] or (found[e][0] if found[e] else None)
+            self._uv[i] = (det.u, det.v) if det else (np.nan, np.nan)
+            self._area[i] = det.area_px if det else 0
+
+        missed: tuple[str, ...] = ()
         if z is None:
-            if hand_near:
+            missed = tuple(e for e in CAMERAS if not [b for b in found[e] if not b.at_border]
+                           or e in partial) or CAMERAS
+            for e in missed:
+                self.missed[e] += 1
+            reason = self._reason(found, partial, ambiguous, cands)
+            if hand_near and not ambiguous and self._hand_explains(found, labels, cams, pred,
+                                                                   tip):
                 reason = "own hand in front"
+                status = tr.hold(t)
+                self.hand_frames += 1
+            else:
+                status = tr.update(t, None, missed, ambiguous=ambiguous)
             self.rejected[reason] = self.rejected.get(reason, 0) + 1
-        if z is None and hand_near:
-            status = self.tracker.hold(t)
-            self.hand_frames += 1
         else:
-            status = self.tracker.update(t, z, missed if missed else tuple(CAMERAS))
+            status = tr.update(t, z)
+            if np.linalg.norm(z - truth) > tr.gate_m:
+                self.wrong_object += 1
         self.log_frame[k] = True
         self.log_valid[k] = z is not None
-        est = self.tracker.estimate
-        self.frames.append((t, None if est is None else est.copy(), truth, z is not None))
+
+        cause = None
+        if z is None or v["truth_every_frame"]:
+            for eye in CAMERAS:
+                if eye not in segs:
+                    segs[eye] = self.renderer.segments(d, self.cam[eye], shown[eye])
+            eyes = {e: eye_truth(segs[e], cams[e], truth, v["ball_radius_m"], self.ball_geom,
+                                 self.robot_geoms) for e in CAMERAS}
+            if z is None:
+                cause = _frame_cause(eyes, missed)
+            if v["truth_every_frame"]:
+                for e in CAMERAS:
+                    det = seen[e] or (found[e][0] if found[e] else None)
+                    self.scores.append(detection_scores(labels[e], det.label if det else 0,
+                                                        segs[e], self.ball_geom))
+        est = tr.estimate
+        self.frames.append((t, None if est is None else est.copy(), truth, z is not None,
+                            status, cause, missed))
         if self.gaze is not None:
-            self._gaze({e: dets[e] if full[e] else None for e in CAMERAS}, cams)
+            self._gaze(t, seen, found, cams)
         if status == TRACKING and est is not None:
             self._set_goal(sim, est)
 
-    def _measure(self, dets: dict[str, Detection | None], cams: dict[str, Any],
-                 hand_near: bool = False) -> tuple[np.ndarray | None, str, dict[str, bool]]:
-        """The triangulated ball centre (or None), the reason it was not measured, and which
-        cameras saw the whole ball (for the gaze: a partial blob's centroid is biased).
+    @staticmethod
+    def _reason(found: dict[str, list[Detection]], partial: set[str], ambiguous: bool,
+                cands: list[Candidate]) -> str:
+        """Why a frame gave no measurement (the policy's view)."""
+        if ambiguous:
+            return "ambiguous"
+        if cands:
+            return "not the tracked ball"
+        if any(not found[e] for e in CAMERAS):
+            return "not seen"
+        if any(all(b.at_border for b in found[e]) for e in CAMERAS):
+            return "at image border"
+        if partial:
+            return "partly hidden"
+        return "no stereo match"
 
-        A blob counts as the whole ball when its area is at least ``min_area_ratio`` of the
-        area a sphere of the ball's radius covers at the triangulated distance. With the hand
-        near, the test is stricter: within ``HAND_AREA_RATIO`` of the area ratio measured
-        while the hand was away (``area_gain``), since the hand creeps over the ball gradually.
-        """
-        v = self.table
-        full = {e: dets[e] is not None and not dets[e].at_border for e in CAMERAS}
-        if not all(full.values()):
-            return None, ("not seen" if any(dets[e] is None for e in CAMERAS)
-                          else "at image border"), full
-        rays = [cams[e].ray(dets[e].u, dets[e].v) for e in CAMERAS]
-        try:
-            p, gap = triangulate(rays[0][0], rays[0][1], rays[1][0], rays[1][1])
-        except InputError:
-            return None, "no intersection", full
-        if gap > v["max_ray_gap_m"]:
-            return None, "rays disagree", full
-        r = v["ball_radius_m"]
-        ratio = {}
+    def _hand_explains(self, found: dict[str, list[Detection]], labels: dict[str, np.ndarray],
+                       cams: dict[str, PinholeCamera], pred: np.ndarray, tip: np.ndarray) -> bool:
+        """True when the missing ball is explained by the robot's hand in front of it: each eye
+        shows a blob (mostly) inside the predicted disc of the ball, or, in one eye at most,
+        no such blob but the fingertip projects onto that disc. Kinematics and images only."""
+        r = self.table["ball_radius_m"]
+        uncovered = 0
         for e in CAMERAS:
-            depth = cams[e].project(p)[2]
-            # Apparent radius [px] of a sphere of radius r at distance D: f tan(asin(r / D)).
-            dist = max(float(np.linalg.norm(p - cams[e].pos)), r * 1.01)
-            rad_px = cams[e].f_px * math.tan(math.asin(r / dist))
-            ratio[e] = dets[e].area_px / (math.pi * rad_px ** 2) if depth > 0 else 0.0
-            low = (HAND_AREA_RATIO * self.area_gain[e] if hand_near and self.area_gain[e]
-                   else v["min_area_ratio"])
-            if ratio[e] < low:
-                full[e] = False
-        if not all(full.values()):
-            return None, "partly hidden", full
-        if not hand_near:
-            for e in CAMERAS:
-                g = self.area_gain[e]
-                self.area_gain[e] = ratio[e] if g is None else 0.8 * g + 0.2 * ratio[e]
-        return p, "", full
+            cam = cams[e]
+            u, v, depth = cam.project(pred)
+            if not depth > 0:
+                return False
+            rad = math.sqrt(expected_area_px(cam, pred, r) / math.pi) * (1.0 + DISC_MARGIN)
+            inside = False
+            for b in found[e]:
+                rows, cols = np.nonzero(labels[e] == b.label)
+                frac = np.mean((cols + 0.5 - u) ** 2 + (rows + 0.5 - v) ** 2 <= rad ** 2)
+                if frac >= INSIDE_FRACTION and np.hypot(b.u - u, b.v - v) <= rad:
+                    inside = True
+                    break
+            if inside:
+                continue
+            tu, tv, tdepth = cam.project(tip)
+            if tdepth > 0 and np.hypot(tu - u, tv - v) <= rad:
+                uncovered += 1
+                continue
+            return False
+        return uncovered <= 1
 
-    def _gaze(self, dets: dict[str, Detection | None], cams: dict[str, Any]) -> None:
-        est = self.tracker.estimate
-        errors: dict[str, tuple[float, float] | None] = {}
-        for eye in CAMERAS:
-            det = dets[eye]
-            if det is not None:
-                errors[eye] = cams[eye].angles(det.u, det.v)
-            elif est is not None:
-                u, v, depth = cams[eye].project(est)
-                errors[eye] = cams[eye].angles(u, v) if depth > 0 else None
+    def _gaze(self, t: float, seen: dict[str, Detection | None],
+              found: dict[str, list[Detection]], cams: dict[str, PinholeCamera]) -> None:
+        """Centre the ball; without it, look where it was, saccade to a blob clipped at the
+        image edge (or seen by one eye only), or scan the workspace."""
+        tr = self.tracker
+        errors: dict[str, tuple[float, float] | None] = {e: None for e in CAMERAS}
+        est = tr.estimate
+        lost_for = (t - tr.losses[-1].declared_s if tr.status == LOST and tr.losses
+                    and tr.losses[-1].stop_s is None else 0.0)
+        searching = est is None or lost_for >= self.table["search_after_s"]
+        if all(seen[e] is not None for e in CAMERAS):
+            errors = {e: cams[e].angles(seen[e].u, seen[e].v) for e in CAMERAS}
+        elif not searching:
+            for e in CAMERAS:
+                u, v, depth = cams[e].project(est)
+                errors[e] = cams[e].angles(u, v) if depth > 0 else None
+        else:
+            edge = {e: [b for b in found[e] if b.at_border or not found[_other(e)]]
+                    for e in CAMERAS}
+            lead = next((e for e in CAMERAS if edge[e]), None)
+            if lead is not None:
+                # A saccade: both eyes turn by the angle of the clipped blob in the leading eye.
+                b = edge[lead][0]
+                errors = {e: cams[lead].angles(b.u, b.v) for e in CAMERAS}
+                self.scan.restart(self.held)
             else:
-                errors[eye] = None
+                self.gaze_target = self.scan.next_target(self.held)
+                self._searching(t, True)
+                return
+        self._searching(t, searching)
         self.gaze_target = self.gaze.frame(self.gaze_target, errors, self.frame_period_s)
+
+    def _searching(self, t: float, on: bool) -> None:
+        if on and self.searching_since is None:
+            self.searching_since = t
+        elif not on and self.searching_since is not None:
+            self.search_time_s += t - self.searching_since
+            self.searching_since = None
 
     def _set_goal(self, sim: Simulation, est: np.ndarray) -> None:
         if self.goal_xyz is not None and \
@@ -392,8 +512,8 @@ class VisionAddon(Addon):
                 "vision_valid": self.log_valid, "vision_occluded": self.log_occluded}
 
     def metrics(self, sim: Simulation, result: RunResult) -> dict[str, Any]:
-        errs = [float(np.linalg.norm(est - truth)) for _, est, truth, _ in self.frames
-                if est is not None]
+        tr = self.tracker
+        errs = [float(np.linalg.norm(f[1] - f[2])) for f in self.frames if f[1] is not None]
         q_end = result.log["q"][-1]
         dk = mujoco.MjData(sim.model)
         dk.qpos[sim.robot.qpos_adr] = q_end
@@ -401,29 +521,91 @@ class VisionAddon(Addon):
         mujoco.mj_kinematics(sim.model, dk)
         tip = dk.site_xpos[sim.model.site(constants.R_FINGERTIP).id]
         ball_end = result.log["vision_ball"][-1]
-        lost = sum(1 for f in self.frames if not f[3]) - self.hand_frames
-        return {
+        hand_to_ball = float(np.linalg.norm(tip - ball_end))
+        found = tr.first_seen_s is not None
+        t_end = float(result.log["t"][-1])
+        if self.searching_since is not None:
+            self._searching(t_end, False)
+        search_s = self.search_time_s if self.gaze is not None else (
+            tr.first_seen_s if found else t_end)
+        after = [f for f in self.frames if found and f[0] >= tr.first_seen_s]
+        by_cause: dict[str, int] = {}
+        for f in after:
+            if not f[3]:
+                by_cause[f[5]] = by_cause.get(f[5], 0) + 1
+        lost = sum(n for c, n in by_cause.items() if c != "occluded by hand")
+        reached = bool(found and hand_to_ball <= REACH_TOL_M)
+        out = {
+            "ball_found": found,
+            "ball_acquired_s": tr.first_seen_s,
+            "search_time_s": round(float(search_s), 4),
+            "target_reached": reached,
             "ball_estimate_error_m": errs[-1] if errs else None,
             "ball_estimate_rms_m": float(np.sqrt(np.mean(np.square(errs)))) if errs else None,
-            "hand_to_ball_m": float(np.linalg.norm(tip - ball_end)),
+            "hand_to_ball_m": hand_to_ball,
             "frames_lost": lost,
-            "vision": {
-                "frames": len(self.frames),
-                "frames_lost": lost,
-                "frames_own_hand_in_front": self.hand_frames,
-                "frames_missed_by_camera": dict(self.missed),
-                "rejected": dict(sorted(self.rejected.items())),
-                "first_seen_s": self.tracker.first_seen_s,
-                "target_lost": self.tracker.report(),
-                "lost_at_end": self.tracker.status == LOST,
-                "never_seen": self.tracker.status == SEARCHING,
-                "goal_updates": self.goal_updates,
-                "unreachable_estimates": self.unreachable,
-                "final_status": STATUS_NAMES[self.tracker.status],
-                "ball_start_m": [float(x) for x in self.start_xyz],
-                "ball_end_m": [float(x) for x in self.end_xyz],
-            },
         }
+        vis = {
+            "frames": len(self.frames),
+            "frames_lost": lost,
+            "frames_searching": sum(1 for f in self.frames if not found or f[0] < tr.first_seen_s),
+            "frames_missing_by_cause": dict(sorted(by_cause.items())),
+            "frames_own_hand_in_front": self.hand_frames,
+            "frames_missed_by_camera": dict(self.missed),
+            "frames_ambiguous": tr.ambiguous_frames,
+            "frames_wrong_object": self.wrong_object,
+            "rejected": dict(sorted(self.rejected.items())),
+            "first_seen_s": tr.first_seen_s,
+            "losses": _loss_intervals(after),
+            "target_lost": tr.report(),
+            "reacquired": tr.reacquisitions(),
+            "distractors_seen_m": [[round(float(x), 3) for x in p] for p in tr.distractors],
+            "lost_at_end": tr.status == LOST,
+            "never_seen": not found,
+            "goal_updates": self.goal_updates,
+            "unreachable_estimates": self.unreachable,
+            "final_status": STATUS_NAMES[tr.status],
+            "ball_start_m": [float(x) for x in self.start_xyz],
+            "ball_end_m": [float(x) for x in self.end_xyz],
+        }
+        if self.scores:
+            prec = np.array([p for p, _ in self.scores])
+            rec = np.array([r for _, r in self.scores])
+            vis["detector"] = {
+                "eye_frames": len(self.scores),
+                "precision_mean": _nanstat(np.nanmean, prec),
+                "precision_min": _nanstat(np.nanmin, prec),
+                "recall_mean": _nanstat(np.nanmean, rec),
+                "recall_min": _nanstat(np.nanmin, rec)}
+        out["failure"] = self._failure(out, vis, t_end)
+        out["vision"] = vis
+        return out
+
+    def _failure(self, m: dict[str, Any], vis: dict[str, Any], t_end: float) -> str | None:
+        """One line saying why the run failed at its task, or None."""
+        if not m["ball_found"]:
+            causes = {}
+            for f in self.frames:
+                if f[5] is not None:
+                    causes[f[5]] = causes.get(f[5], 0) + 1
+            why = max(causes, key=causes.get) if causes else "not seen"
+            extra = (f"; {vis['frames_ambiguous']} ambiguous frames"
+                     if vis["frames_ambiguous"] else "")
+            return (f"ball never found in {t_end:.2f} s (ground truth: {why} in "
+                    f"{causes.get(why, 0)}/{len(self.frames)} frames{extra}); the arm stayed at "
+                    "its start")
+        hand = f"hand {m['hand_to_ball_m'] * 1e3:.0f} mm from the ball"
+        if self.goal_xyz is None:
+            return f"ball seen but never a reachable, unambiguous target; the arm held; {hand}"
+        if self.tracker.status == AMBIGUOUS:
+            return f"ambiguous at the end (several ball-like objects); the arm held; {hand}"
+        if vis["lost_at_end"]:
+            since = self.tracker.losses[-1].start_s
+            last = next((f[5] for f in reversed(self.frames) if f[5] is not None), "unknown")
+            return f"target lost since {since:.2f} s and not re-acquired ({last}); {hand}"
+        if not m["target_reached"]:
+            return f"target not reached: {hand} (limit {REACH_TOL_M * 1e3:.0f} mm)"
+        return None
 
     def info(self) -> dict[str, Any]:
         v = self.table
@@ -431,6 +613,44 @@ class VisionAddon(Addon):
                            "cameras": dict(EYE_CAM), "width": v["width"], "height": v["height"],
                            "camera_hz": v["camera_hz"], "patch_groups": dict(PATCH_GROUP),
                            "status_names": {str(k): s for k, s in STATUS_NAMES.items()}}}
+
+
+def _other(eye: str) -> str:
+    return "left" if eye == "right" else "right"
+
+
+def _frame_cause(eyes: dict[str, EyeTruth], missed: tuple[str, ...]) -> str:
+    """Ground-truth cause of a frame without a measurement: the own hand only when it
+    explains every eye that missed; otherwise the first other cause among them."""
+    causes = [eyes[e].cause for e in (missed or CAMERAS)]
+    if all(c == "occluded by hand" for c in causes):
+        return "occluded by hand"
+    others = [c for c in causes if c != "occluded by hand"]
+    return others[0]
+
+
+def _loss_intervals(frames: list[tuple]) -> list[dict[str, Any]]:
+    """Runs of consecutive lost frames (no measurement, not the own hand): start and stop
+    (first frame with a measurement or the hand after it; None: until the end) [s], and
+    the causes with their frame counts."""
+    out: list[dict[str, Any]] = []
+    cur: dict[str, Any] | None = None
+    for f in frames:
+        lost = not f[3] and f[5] != "occluded by hand"
+        if lost:
+            if cur is None:
+                cur = {"start_s": round(f[0], 4), "stop_s": None, "causes": {}}
+                out.append(cur)
+            cur["causes"][f[5]] = cur["causes"].get(f[5], 0) + 1
+        elif cur is not None:
+            cur["stop_s"] = round(f[0], 4)
+            cur = None
+    return out
+
+
+def _nanstat(fn: Any, x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(fn(x)) if x.size else None
 
 
 ADDONS["vision"] = VisionAddon

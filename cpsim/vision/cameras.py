@@ -118,6 +118,44 @@ class EyeRenderer:
 
     def render(self, data: mujoco.MjData, cam_id: int,
                shown_groups: tuple[int, ...] = ()) -> np.ndarray:
+        """The (height, width, 3) uint8 RGB image of camera ``cam_id``, top-down."""
+        self._update(data, cam_id, shown_groups)
+        return self._read_rgb()
+
+    def render_with_segments(self, data: mujoco.MjData, cam_id: int,
+                             shown_groups: tuple[int, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+        """The RGB image and, from the same scene, the geom id of every pixel: (height, width)
+        int32, -1 where no geom is drawn (MuJoCo's segmentation rendering, mjRND_SEGMENT with
+        mjRND_IDCOLOR: each pixel's colour is the scene geom's segid + 1, 0 for none)."""
+        self._update(data, cam_id, shown_groups)
+        return self._read_rgb(), self._read_segments()
+
+    def segments(self, data: mujoco.MjData, cam_id: int,
+                 shown_groups: tuple[int, ...] = ()) -> np.ndarray:
+        """Only the (height, width) geom-id image (see :meth:`render_with_segments`)."""
+        self._update(data, cam_id, shown_groups)
+        return self._read_segments()
+
+    def _read_segments(self) -> np.ndarray:
+        flags = self.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
+        try:
+            mujoco.mjr_render(self._rect, self.scene, self._con)
+            mujoco.mjr_readPixels(self._buf, None, self._rect, self._con)
+        finally:
+            flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 0
+        code = self._buf.astype(np.int32)
+        code = np.flipud(code[..., 0] | (code[..., 1] << 8) | (code[..., 2] << 16))
+        # segid + 1 -> geom id (-1 for the background and for non-geom objects).
+        lut = np.full(self.scene.ngeom + 1, -1, dtype=np.int32)
+        geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
+        for i in range(self.scene.ngeom):
+            g = self.scene.geoms[i]
+            if g.segid >= 0 and g.objtype == geom_type:
+                lut[g.segid + 1] = g.objid
+        return lut[np.clip(code, 0, self.scene.ngeom)]
+
+    def _update(self, data: mujoco.MjData, cam_id: int, shown_groups: tuple[int, ...]) -> None:
         self._gl.make_current()
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
         self.camera.fixedcamid = cam_id
@@ -128,6 +166,8 @@ class EyeRenderer:
         mujoco.mjv_updateScene(self.model, data, self.option, self._pert, self.camera,
                                mujoco.mjtCatBit.mjCAT_ALL, self.scene)
         groups[:] = saved
+
+    def _read_rgb(self) -> np.ndarray:
         mujoco.mjr_render(self._rect, self.scene, self._con)
         mujoco.mjr_readPixels(self._buf, None, self._rect, self._con)
         return np.flipud(self._buf).copy()

@@ -100,3 +100,45 @@ def look_at(robot: Robot, q: np.ndarray, point: np.ndarray, cam_ids: dict[str, i
             errors[eye] = None if depth <= 0 else cam.angles(u, v)
         out = g.frame(out, errors, dt_frame=1.0 / g.neck_rate)
     return out
+
+
+#: Fixation points of the search scan, as offsets (to the left, up) [m] from the middle
+#: of the reaching workspace in its plane: a ring over the workspace and beyond its corners.
+SCAN_OFFSETS_M: tuple[tuple[float, float], ...] = (
+    (0.0, 0.3), (0.3, 0.3), (0.3, 0.0), (0.3, -0.3), (0.0, -0.3), (-0.3, -0.3),
+    (-0.3, 0.0), (-0.3, 0.3), (0.0, 0.5), (0.5, 0.0), (0.0, -0.5), (-0.5, 0.0))
+#: A scan posture counts as reached when every eye and neck joint is this close [rad].
+SCAN_REACHED_RAD = 0.01
+#: Camera frames the gaze dwells at each scan point once it is there.
+SCAN_DWELL_FRAMES = 2
+
+
+class ScanPattern:
+    """The search of a ball that is not seen: gaze postures over the workspace, in turn.
+
+    The postures fixate ``SCAN_OFFSETS_M`` around ``centre`` (world, (3,)) with eyes and neck
+    (``look_at``); ``next_target(held)`` gives the posture to go to, advancing to the next
+    point once the held posture is there and has dwelt ``SCAN_DWELL_FRAMES`` frames.
+    """
+
+    def __init__(self, robot: Robot, q: np.ndarray, centre: np.ndarray,
+                 cam_ids: dict[str, int], gaze: GazeController):
+        self.gaze = gaze
+        self.postures = [look_at(robot, q, np.asarray(centre) + np.array([0.0, h, v]),
+                                 cam_ids, gaze) for h, v in SCAN_OFFSETS_M]
+        self.index, self.dwell = 0, 0
+        self._joints = np.concatenate([gaze.eyes, gaze.neck])
+
+    def restart(self, held: np.ndarray) -> None:
+        """Start from the scan point nearest to the current gaze posture."""
+        d = [np.abs(p[self._joints] - held[self._joints]).max() for p in self.postures]
+        self.index, self.dwell = int(np.argmin(d)), 0
+
+    def next_target(self, held: np.ndarray) -> np.ndarray:
+        target = self.postures[self.index]
+        if np.abs(target[self._joints] - held[self._joints]).max() <= SCAN_REACHED_RAD:
+            self.dwell += 1
+            if self.dwell > SCAN_DWELL_FRAMES:
+                self.index, self.dwell = (self.index + 1) % len(self.postures), 0
+                target = self.postures[self.index]
+        return target.copy()

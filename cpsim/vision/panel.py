@@ -23,12 +23,12 @@ import numpy as np
 
 from cpsim.errors import InputError
 from cpsim.vision.cameras import EyeRenderer, camera_at
-from cpsim.vision.tracker import COASTING, HELD, LOST, SEARCHING, TRACKING
+from cpsim.vision.tracker import AMBIGUOUS, COASTING, HELD, LOST, SEARCHING, TRACKING
 
 #: Colours (RGB) of the drawings.
 GREEN, RED, CYAN = (40, 220, 60), (230, 40, 40), (40, 220, 230)
 STATUS_COLOURS = {SEARCHING: (120, 120, 120), TRACKING: GREEN, COASTING: (230, 200, 40),
-                  HELD: (230, 200, 40), LOST: RED}
+                  HELD: (230, 200, 40), LOST: RED, AMBIGUOUS: (230, 120, 230)}
 #: Order of the views in the panel, and the index of each eye in the logged (2, ...) arrays.
 VIEWS = (("left", 1), ("right", 0))
 

@@ -6,7 +6,16 @@ can validate a [vision] table without MuJoCo rendering.
 
 from __future__ import annotations
 
-from cpsim.scenario.schema import EXTRA_TABLES, METRIC_DIRECTIONS, Field
+from cpsim.scenario.schema import EXTRA_TABLES, METRIC_DIRECTIONS, REQUIRED, Field
+
+#: Keys of each item of ``[vision] distractors``.
+DISTRACTOR: dict[str, Field] = {
+    "pos_m": Field("floats", REQUIRED, "m", "Centre of the distractor sphere, world frame.",
+                   length=3),
+    "radius_m": Field("float", REQUIRED, "m", "Radius of the sphere.", min=0.005, max=0.3),
+    "colour": Field("floats", [0.8, 0.3, 0.2], doc="RGB in [0, 1] (default reddish orange, "
+                    "inside the ball's hue range).", length=3, min=0.0, max=1.0),
+}
 
 VISION: dict[str, Field] = {
     "ball_xyz_m": Field("floats", None, "m", "Ball centre, world frame (default: a seeded "
@@ -49,7 +58,17 @@ VISION: dict[str, Field] = {
                           "is reported lost.", min=0.0, exclusive_min=True),
     "goal_update_m": Field("float", 0.003, "m", "The goal is recomputed (IK) when the estimate "
                            "moves more than this.", min=0.0),
-    "gaze": Field("bool", True, doc="Turn the eyes and neck to keep the ball centred."),
+    "gaze": Field("bool", True, doc="Turn the eyes and neck to find the ball and keep it "
+                  "centred; false: the eyes stay fixed on the middle of the workspace."),
+    "search_after_s": Field("float", 1.0, "s", "After the target is declared lost, the eyes "
+                            "keep looking at the last estimate this long before they search.",
+                            min=0.0),
+    "distractors": Field("tables", [], doc="Orange-ish spheres that are not the ball: "
+                         "[{ pos_m = [x, y, z], radius_m = r, colour = [r, g, b] }].",
+                         fields=DISTRACTOR),
+    "truth_every_frame": Field("bool", False, doc="Render the segmentation ground truth at "
+                               "every camera frame (detector precision and recall), not only "
+                               "at frames without a measurement."),
     "move_at_s": Field("float", None, "s", "When the ball starts to move (default: never)."),
     "move_to_m": Field("floats", None, "m", "Where the ball moves to, world frame.", length=3),
     "move_by_m": Field("floats", None, "m", "Displacement of the ball (instead of move_to_m).",
@@ -66,6 +85,10 @@ EXTRA_TABLES["vision"] = VISION
 
 #: Vision metrics that golden files and [expect] may bound (all better when lower).
 VISION_METRICS: tuple[str, ...] = ("ball_estimate_error_m", "ball_estimate_rms_m",
-                                   "hand_to_ball_m", "frames_lost")
+                                   "hand_to_ball_m", "frames_lost", "ball_acquired_s",
+                                   "search_time_s")
 for _name in VISION_METRICS:
     METRIC_DIRECTIONS.setdefault(_name, "lower")
+#: Vision metrics that must stay equal to their golden value.
+for _name in ("ball_found", "target_reached"):
+    METRIC_DIRECTIONS.setdefault(_name, "equal")

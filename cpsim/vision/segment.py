@@ -1,7 +1,10 @@
-"""Colour segmentation: an HSV threshold gives the ball's centroid and pixel area.
+"""Colour segmentation: an HSV threshold gives the blobs that may be the ball.
 
-The largest 8-connected blob of in-range pixels is the ball; smaller blobs (specular
-highlights, stray pixels) are ignored. Hue in degrees [0, 360), saturation and value in [0, 1].
+``blobs`` returns every 8-connected blob of in-range pixels of at least ``min_area_px`` (largest
+first): which of them is the ball is decided by stereo consistency and the track
+(:mod:`.stereo`), not by size alone, since an orange-ish distractor may be larger. ``detect``
+keeps the largest blob (for a single ball in view). Hue in degrees [0, 360), saturation and
+value in [0, 1].
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ class Detection:
     v: float
     area_px: int
     at_border: bool
+    #: Label of the blob in the image's label array (see :func:`blobs`); 0 if unknown.
+    label: int = 0
 
 
 def _hue(r: np.ndarray, g: np.ndarray, b: np.ndarray, mx: np.ndarray,
@@ -73,19 +78,33 @@ def mask(rgb: np.ndarray, thr: ColourThreshold) -> np.ndarray:
     return out
 
 
+def blobs(rgb: np.ndarray, thr: ColourThreshold,
+          min_area_px: int = 8) -> tuple[list[Detection], np.ndarray]:
+    """Every in-range blob of an (H, W, 3) image with >= min_area_px pixels, largest first,
+    and the (H, W) int32 label array (a detection's pixels are ``labels == det.label``)."""
+    m = mask(rgb, thr)
+    h, w = m.shape
+    if m.sum() < min_area_px:
+        return [], np.zeros((h, w), dtype=np.int32)
+    labels, n = ndimage.label(m, structure=_EIGHT)
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    keep = [int(i) for i in np.argsort(-sizes, kind="stable") if sizes[i] >= min_area_px]
+    if not keep:
+        return [], labels
+    objs = ndimage.find_objects(labels)
+    out = []
+    for lab in keep:
+        sl = objs[lab - 1]
+        rows, cols = np.nonzero(labels[sl] == lab)
+        rows, cols = rows + sl[0].start, cols + sl[1].start
+        border = bool(sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == h or sl[1].stop == w)
+        out.append(Detection(u=float(cols.mean()) + 0.5, v=float(rows.mean()) + 0.5,
+                             area_px=int(sizes[lab]), at_border=border, label=lab))
+    return out, labels
+
+
 def detect(rgb: np.ndarray, thr: ColourThreshold, min_area_px: int = 8) -> Detection | None:
     """The largest in-range blob of an (H, W, 3) image, or None if it has < min_area_px."""
-    m = mask(rgb, thr)
-    if m.sum() < min_area_px:
-        return None
-    labels, n = ndimage.label(m, structure=_EIGHT)
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    best = int(np.argmax(sizes))
-    if sizes[best] < min_area_px:
-        return None
-    rows, cols = np.nonzero(labels == best)
-    h, w = m.shape
-    border = bool(rows.min() == 0 or cols.min() == 0 or rows.max() == h - 1 or cols.max() == w - 1)
-    return Detection(u=float(cols.mean()) + 0.5, v=float(rows.mean()) + 0.5,
-                     area_px=int(sizes[best]), at_border=border)
+    found, _ = blobs(rgb, thr, min_area_px)
+    return found[0] if found else None

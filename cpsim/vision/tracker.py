@@ -10,7 +10,13 @@ or the two detections disagree). The tracker
   ``confirm_frames`` consecutive outliers that agree with each other (within ``gate_m``)
   mean the ball really moved (a jump) and re-initialise the estimate there;
 - ``hold(t)``: no measurement, but for a known reason that is not a loss (the robot's own hand
-  covers the ball at the end of the reach): the estimate is held and the lost timer restarts;
+  covers the ball at the end of the reach): the estimate is held. The lost timer is *not*
+  restarted: the estimate is as old as the last measurement, and a frame that the hand does
+  not explain after the hold is a loss from that last measurement;
+- ``choose(t, points)``: of several stereo candidates, the one gated by the track; candidates
+  seen beside the tracked ball are remembered as distractors and never confirmed as a jump;
+  two or more unexplained candidates (or two before the first fix) are *ambiguous*: no
+  measurement, the status says so, and the arm holds;
 - without a measurement it *holds* the last estimate (it does not extrapolate: a guess is not
   a target), and after ``lost_after_s`` without one it declares the target ``lost``; the loss
   is recorded as an interval and ends with the next accepted measurement.
@@ -23,9 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 #: Tracker states, as logged (int codes).
-SEARCHING, TRACKING, COASTING, LOST, HELD = 0, 1, 2, 3, 4
+SEARCHING, TRACKING, COASTING, LOST, HELD, AMBIGUOUS = 0, 1, 2, 3, 4, 5
 STATUS_NAMES = {SEARCHING: "searching", TRACKING: "tracking", COASTING: "coasting", LOST: "lost",
-                HELD: "held (own hand in front)"}
+                HELD: "held (own hand in front)", AMBIGUOUS: "ambiguous"}
 
 
 @dataclass
@@ -63,26 +69,66 @@ class Tracker:
         self.losses: list[LossInterval] = []
         self._missed: set[str] = set()
         self._missed_before_first: set[str] = set()
+        #: Positions (3,) of ball-like objects seen beside the tracked ball.
+        self.distractors: list[np.ndarray] = []
+        #: Re-initialisations after a confirmed jump: (time [s], distance moved [m]).
+        self.jumps: list[tuple[float, float]] = []
+        self.ambiguous_frames = 0
 
-    def update(self, t: float, z: np.ndarray | None, missed: tuple[str, ...] = ()) -> int:
+    def predict(self, t: float) -> np.ndarray | None:
+        """Where the ball is expected at t [s] (None before the first fix)."""
+        if self.estimate is None:
+            return None
+        return self.estimate + self.velocity * min(t - self.last_good_s, self.lost_after_s)
+
+    def _known_distractor(self, p: np.ndarray) -> bool:
+        return any(np.linalg.norm(p - q) <= self.gate_m for q in self.distractors)
+
+    def choose(self, t: float, points: list[np.ndarray]) -> tuple[int | None, bool]:
+        """Index of the candidate to use as this frame's measurement (or None), and whether
+        the frame is ambiguous (several ball-like objects, none explained by the track)."""
+        if not points:
+            return None, False
+        pred = self.predict(t)
+        if pred is None:
+            return (0, False) if len(points) == 1 else (None, True)
+        dist = [float(np.linalg.norm(p - pred)) for p in points]
+        best = int(np.argmin(dist))
+        if dist[best] <= self.gate_m:
+            for i, p in enumerate(points):
+                if i != best and not self._known_distractor(p):
+                    self.distractors.append(np.asarray(p, float).copy())
+            return best, False
+        fresh = [i for i, p in enumerate(points) if not self._known_distractor(p)]
+        if len(fresh) == 1:
+            return fresh[0], False
+        return None, len(fresh) > 1
+
+    def update(self, t: float, z: np.ndarray | None, missed: tuple[str, ...] = (),
+               ambiguous: bool = False) -> int:
         """One frame at time t [s] with measurement z (3,) or None; returns the new status.
 
-        missed: cameras that did not see the ball in this frame (for the loss report).
+        missed: cameras that did not see the ball in this frame (for the loss report);
+        ambiguous: no measurement because several ball-like objects were seen.
         """
         self.last_frame_s = t
         if z is None:
             self._missed.update(missed)
-            if self.status == SEARCHING:
+            self.ambiguous_frames += bool(ambiguous)
+            if self.estimate is None:
+                self.status = AMBIGUOUS if ambiguous else SEARCHING
                 return self.status
             if self.losses and self.losses[-1].stop_s is None:
                 self.losses[-1].cameras.update(missed)
             if t - self.last_good_s >= self.lost_after_s - 1e-9:
-                if self.status != LOST:
+                if not (self.losses and self.losses[-1].stop_s is None):
                     self.losses.append(LossInterval(self.last_good_s, None, declared_s=t,
                                                     cameras=set(self._missed)))
                 self.status = LOST
             else:
                 self.status = COASTING
+            if ambiguous:
+                self.status = AMBIGUOUS
             return self.status
         z = np.asarray(z, dtype=float)
         if self.estimate is None:
@@ -92,13 +138,20 @@ class Tracker:
             return self.status
         dt_good = t - self.last_good_s
         # After a gap the velocity is stale: do not extrapolate with it beyond lost_after_s.
-        pred = self.estimate + self.velocity * min(dt_good, self.lost_after_s)
+        pred = self.predict(t)
         if np.linalg.norm(z - pred) > self.gate_m:
             if self._outliers and np.linalg.norm(z - self._outliers[-1]) > self.gate_m:
                 self._outliers = []
             self._outliers.append(z)
             if len(self._outliers) >= self.confirm_frames:
+                self.jumps.append((t, float(np.linalg.norm(z - self.estimate))))
                 self._reset(t, z)
+            elif t - self.last_good_s >= self.lost_after_s - 1e-9:
+                # Outliers are not measurements: the lost timer keeps running.
+                if not (self.losses and self.losses[-1].stop_s is None):
+                    self.losses.append(LossInterval(self.last_good_s, None, declared_s=t,
+                                                    cameras=set(self._missed)))
+                self.status = LOST
             return self.status
         self._outliers = []
         r = z - pred
@@ -113,7 +166,6 @@ class Tracker:
         self.last_frame_s = t
         if self.estimate is None or self.status == LOST:
             return self.status
-        self.last_good_s = t
         self.status = HELD
         return self.status
 
@@ -148,3 +200,7 @@ class Tracker:
                  "cameras": sorted(x.cameras),
                  "action": "held the last estimate"} for x in self.losses]
         return out
+
+    def reacquisitions(self) -> list[dict]:
+        """Re-initialisations of the estimate after a confirmed jump, in time order."""
+        return [{"at_s": round(t, 4), "moved_m": round(d, 4)} for t, d in self.jumps]
