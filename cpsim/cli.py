@@ -38,6 +38,21 @@ def _print_summary(metrics: dict[str, Any]) -> None:
              f", hand error {metrics['hand_final_error_m'] * 1e3:.1f} mm"))
     if metrics["diverged"]:
         print(f"  DIVERGED at {metrics['diverged_at_s']:.3f} s")
+    if "ball_found" in metrics:
+        _print_vision_summary(metrics)
+
+
+def _print_vision_summary(m: dict[str, Any]) -> None:
+    """Found at, estimate error, hand to ball, frames lost, and why."""
+    v = m.get("vision", {})
+    found = (f"found at {m['ball_acquired_s']:.3f} s" if m["ball_found"] else "never found")
+    est = m.get("ball_estimate_error_m")
+    causes = ", ".join(f"{c} {n}" for c, n in v.get("frames_missing_by_cause", {}).items())
+    print(f"  vision: ball {found} (searched {m['search_time_s']:.2f} s); estimate error "
+          + ("null" if est is None else f"{est * 1e3:.1f} mm")
+          + f"; hand to ball {m['hand_to_ball_m'] * 1e3:.1f} mm; "
+          f"frames lost {m['frames_lost']}" + (f" ({causes})" if causes else "")
+          + f"; status {v.get('final_status')}")
 
 
 def _overrides(items: Sequence[str]) -> dict[str, Any]:
@@ -71,6 +86,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     paths = write_run(result, out, extra=extra)
     print(f"{scenario.name}: wrote {', '.join(p.name for p in paths.values())} to {out}/")
     _print_summary(result.metrics)
+    if result.metrics.get("failure"):
+        sys.stderr.write(f"cpsim: run failed: {result.metrics['failure']}\n")
+        return 1
     # A diverged run is a failed run; its outputs are kept for inspection.
     return 1 if result.diverged else 0
 
@@ -205,7 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
 
     f = sub.add_parser("fit", help="fit a policy to a demonstration (CSV or NPZ)")
-    f.add_argument("demo", help="CSV (time column, one column per joint) or NPZ (t, y)")
+    f.add_argument("demo", help="CSV (a header row, then a time column and one column per "
+                   "joint) or NPZ (t, y)")
     f.add_argument("--out", required=True, help="policy JSON to write")
     f.add_argument("--n-basis", type=int, default=25)
     f.add_argument("--method", choices=("rls", "lwr", "lsq"), default="rls")

@@ -89,8 +89,8 @@ REACH_TOL_M = 0.03
 DISTRACTOR_BODY = "vision_distractor"
 #: The own-hand rule: a partial blob explains a missing ball when this fraction of its pixels
 #: lies inside the predicted disc of the ball widened by DISC_MARGIN (of its radius).
-INSIDE_FRACTION = 0.9
-DISC_MARGIN = 0.3
+INSIDE_FRACTION = 0.95
+DISC_MARGIN = 0.15
 
 
 class VisionAddon(Addon):
@@ -177,6 +177,7 @@ class VisionAddon(Addon):
         sim.controller.set_posture(held)
         mujoco.mj_forward(m, d)
         self.held, self.gaze_target = held, held.copy()
+        self.robot = robot
         self.scan = (ScanPattern(robot, held, centre, self.cam, self.gaze)
                      if self.gaze is not None else None)
         self.searching_since: float | None = 0.0
@@ -315,9 +316,13 @@ class VisionAddon(Addon):
 
         cands, partial = match(found["right"], found["left"], cams, v["ball_radius_m"],
                                v["max_ray_gap_m"], v["min_area_ratio"])
-        if hand_near:
-            # The hand creeps over the ball: stricter than min_area_ratio, relative to the
-            # area ratio measured while the hand was away.
+        # The hand creeps over the ball at the end of the reach: while it is near and the
+        # blobs are where the ball is predicted, a blob must be within HAND_AREA_RATIO of the
+        # area ratio measured while the hand was away (its centroid is biased otherwise).
+        # Blobs elsewhere (the ball moved) are taken at the usual min_area_ratio.
+        hand_explains = hand_near and self._hand_explains(found, labels, cams, pred, tip)
+        # Once lost, a ball partly covered by the hand is taken at min_area_ratio to re-acquire.
+        if hand_explains and tr.status != LOST:
             keep = []
             for c in cands:
                 small = [e for i, e in enumerate(CAMERAS) if self.area_gain[e]
@@ -348,8 +353,7 @@ class VisionAddon(Addon):
             for e in missed:
                 self.missed[e] += 1
             reason = self._reason(found, partial, ambiguous, cands)
-            if hand_near and not ambiguous and self._hand_explains(found, labels, cams, pred,
-                                                                   tip):
+            if hand_explains and not ambiguous:
                 reason = "own hand in front"
                 status = tr.hold(t)
                 self.hand_frames += 1
@@ -439,7 +443,8 @@ class VisionAddon(Addon):
         est = tr.estimate
         lost_for = (t - tr.losses[-1].declared_s if tr.status == LOST and tr.losses
                     and tr.losses[-1].stop_s is None else 0.0)
-        searching = est is None or lost_for >= self.table["search_after_s"]
+        searching = est is None or (lost_for >= self.table["search_after_s"]
+                                    and not self._blob_near(est, found, cams))
         if all(seen[e] is not None for e in CAMERAS):
             errors = {e: cams[e].angles(seen[e].u, seen[e].v) for e in CAMERAS}
         elif not searching:
@@ -454,13 +459,34 @@ class VisionAddon(Addon):
                 # A saccade: both eyes turn by the angle of the clipped blob in the leading eye.
                 b = edge[lead][0]
                 errors = {e: cams[lead].angles(b.u, b.v) for e in CAMERAS}
-                self.scan.restart(self.held)
+                self.scan.restart(self.held, self._look_at_estimate())
             else:
+                if self.searching_since is None:
+                    self.scan.restart(self.held, self._look_at_estimate())
                 self.gaze_target = self.scan.next_target(self.held)
                 self._searching(t, True)
                 return
         self._searching(t, searching)
         self.gaze_target = self.gaze.frame(self.gaze_target, errors, self.frame_period_s)
+
+    def _blob_near(self, p: np.ndarray, found: dict[str, list[Detection]],
+                   cams: dict[str, PinholeCamera]) -> bool:
+        """Whether some eye shows a blob within the (widened) disc of a ball at p."""
+        for e in CAMERAS:
+            u, v, depth = cams[e].project(p)
+            if not depth > 0:
+                continue
+            rad = math.sqrt(expected_area_px(cams[e], p, self.table["ball_radius_m"]) / math.pi)
+            if any(np.hypot(b.u - u, b.v - v) <= rad * (1.0 + DISC_MARGIN) for b in found[e]):
+                return True
+        return False
+
+    def _look_at_estimate(self) -> np.ndarray | None:
+        """Gaze posture (eyes only) fixating the last estimate: the scan's first point."""
+        est = self.tracker.estimate
+        if est is None:
+            return None
+        return look_at(self.robot, self.held, est, self.cam, self.scan.eyes_only, iters=30)
 
     def _searching(self, t: float, on: bool) -> None:
         if on and self.searching_since is None:

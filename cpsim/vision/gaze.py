@@ -98,15 +98,18 @@ def look_at(robot: Robot, q: np.ndarray, point: np.ndarray, cam_ids: dict[str, i
             cam = camera_at(m, d, cid, 2, 2)
             u, v, depth = cam.project(point)
             errors[eye] = None if depth <= 0 else cam.angles(u, v)
-        out = g.frame(out, errors, dt_frame=1.0 / g.neck_rate)
+        out = g.frame(out, errors, dt_frame=1.0 / g.neck_rate if g.neck_rate > 0 else 0.0)
     return out
 
 
 #: Fixation points of the search scan, as offsets (to the left, up) [m] from the middle
-#: of the reaching workspace in its plane: a ring over the workspace and beyond its corners.
+#: of the reaching workspace in its plane: a ring over the workspace turning the eyes only
+#: (fast saccades), then a wider ring beyond its edges with the neck.
 SCAN_OFFSETS_M: tuple[tuple[float, float], ...] = (
     (0.0, 0.3), (0.3, 0.3), (0.3, 0.0), (0.3, -0.3), (0.0, -0.3), (-0.3, -0.3),
-    (-0.3, 0.0), (-0.3, 0.3), (0.0, 0.5), (0.5, 0.0), (0.0, -0.5), (-0.5, 0.0))
+    (-0.3, 0.0), (-0.3, 0.3))
+SCAN_WIDE_OFFSETS_M: tuple[tuple[float, float], ...] = (
+    (0.0, 0.5), (0.5, 0.0), (0.0, -0.5), (-0.5, 0.0))
 #: A scan posture counts as reached when every eye and neck joint is this close [rad].
 SCAN_REACHED_RAD = 0.01
 #: Camera frames the gaze dwells at each scan point once it is there.
@@ -124,15 +127,27 @@ class ScanPattern:
     def __init__(self, robot: Robot, q: np.ndarray, centre: np.ndarray,
                  cam_ids: dict[str, int], gaze: GazeController):
         self.gaze = gaze
+        self.eyes_only = eyes_only = GazeController(robot, neck_rate=0.0)
         self.postures = [look_at(robot, q, np.asarray(centre) + np.array([0.0, h, v]),
-                                 cam_ids, gaze) for h, v in SCAN_OFFSETS_M]
+                                 cam_ids, g, iters=30)
+                         for offsets, g in ((SCAN_OFFSETS_M, eyes_only),
+                                            (SCAN_WIDE_OFFSETS_M, gaze))
+                         for h, v in offsets]
+        self.base = list(self.postures)
         self.index, self.dwell = 0, 0
         self._joints = np.concatenate([gaze.eyes, gaze.neck])
 
-    def restart(self, held: np.ndarray) -> None:
-        """Start from the scan point nearest to the current gaze posture."""
-        d = [np.abs(p[self._joints] - held[self._joints]).max() for p in self.postures]
-        self.index, self.dwell = int(np.argmin(d)), 0
+    def restart(self, held: np.ndarray, first: np.ndarray | None = None) -> None:
+        """Start again: from ``first`` (e.g. looking where the ball was last seen), which
+        then comes back after every round, or else from the point nearest to the gaze."""
+        if first is not None:
+            self.postures = [first, *self.base]
+            self.index = 0
+        else:
+            self.postures = list(self.base)
+            d = [np.abs(p[self._joints] - held[self._joints]).max() for p in self.postures]
+            self.index = int(np.argmin(d))
+        self.dwell = 0
 
     def next_target(self, held: np.ndarray) -> np.ndarray:
         target = self.postures[self.index]

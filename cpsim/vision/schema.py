@@ -60,7 +60,7 @@ VISION: dict[str, Field] = {
                            "moves more than this.", min=0.0),
     "gaze": Field("bool", True, doc="Turn the eyes and neck to find the ball and keep it "
                   "centred; false: the eyes stay fixed on the middle of the workspace."),
-    "search_after_s": Field("float", 1.0, "s", "After the target is declared lost, the eyes "
+    "search_after_s": Field("float", 0.8, "s", "After the target is declared lost, the eyes "
                             "keep looking at the last estimate this long before they search.",
                             min=0.0),
     "distractors": Field("tables", [], doc="Orange-ish spheres that are not the ball: "

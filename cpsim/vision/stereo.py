@@ -5,7 +5,7 @@ A pair is a *candidate* when
 - neither blob touches the image border (a clipped blob's centroid is biased);
 - epipolar: the two rays through the centroids pass within ``max_ray_gap_m`` of each other
   and meet in front of both cameras (positive disparity);
-- size: in each eye the blob covers between ``min_area_ratio`` and ``1 / min_area_ratio`` of
+- size: in each eye the blob covers between ``min_area_ratio`` and ``MAX_AREA_RATIO`` of
   the area a sphere of the ball's radius covers at the triangulated distance (so a larger or
   smaller orange-ish object at the same place is not the ball).
 
@@ -39,12 +39,19 @@ class Candidate:
     area_ratio: tuple[float, float]
 
 
+#: A blob larger than this multiple of the expected area is another, larger object.
+MAX_AREA_RATIO = 1.5
+
+
 def expected_area_px(cam: PinholeCamera, p: np.ndarray, radius_m: float) -> float:
-    """Area [px] a sphere of radius_m centred at p covers in cam (as a disc of radius
-    f tan(asin(r / D)), D the distance from the optical centre)."""
-    dist = max(float(np.linalg.norm(np.asarray(p) - cam.pos)), radius_m * 1.01)
+    """Area [px] a sphere of radius_m centred at p covers in cam: a disc of radius
+    f tan(asin(r / D)) on the axis (D the distance from the optical centre), stretched by
+    1 / cos^3(theta) at an angle theta off the axis (to first order in r / D)."""
+    off = np.asarray(p, float) - cam.pos
+    dist = max(float(np.linalg.norm(off)), radius_m * 1.01)
     rad_px = cam.f_px * math.tan(math.asin(radius_m / dist))
-    return math.pi * rad_px ** 2
+    cos_off = max(float(-(cam.rot[:, 2] @ off)) / dist, 0.1)
+    return math.pi * rad_px ** 2 / cos_off ** 3
 
 
 def match(right: list[Detection], left: list[Detection], cams: dict[str, PinholeCamera],
@@ -69,7 +76,7 @@ def match(right: list[Detection], left: list[Detection], cams: dict[str, Pinhole
                 continue
             ratio = (a.area_px / expected_area_px(cams["right"], p, radius_m),
                      b.area_px / expected_area_px(cams["left"], p, radius_m))
-            if max(ratio) > 1.0 / min_area_ratio:
+            if max(ratio) > MAX_AREA_RATIO:
                 continue
             if min(ratio) < min_area_ratio:
                 partial.update(e for e, x in zip(("right", "left"), ratio, strict=True)

@@ -21,8 +21,9 @@ from cpsim.vision.cameras import PinholeCamera
 
 #: Causes of a missing view of the ball, in the order used to break ties.
 CAUSES = ("out of view", "occluded by prop", "occluded by hand", "visible")
-#: An eye sees the ball when at least this fraction of its silhouette shows the ball.
-VISIBLE_FRACTION = 0.85
+#: The ball is "visible" (nothing in front of it) when no cause hides more than this
+#: fraction of its silhouette.
+HIDDEN_FRACTION = 0.02
 
 
 @dataclass(frozen=True)
@@ -39,11 +40,10 @@ class EyeTruth:
 
     @property
     def cause(self) -> str:
-        if self.visible >= VISIBLE_FRACTION:
-            return "visible"
         deficits = {"out of view": self.out_of_view, "occluded by prop": self.prop,
                     "occluded by hand": self.hand}
-        return max(deficits, key=lambda k: (deficits[k], -CAUSES.index(k)))
+        worst = max(deficits, key=lambda k: (deficits[k], -CAUSES.index(k)))
+        return worst if deficits[worst] > HIDDEN_FRACTION else "visible"
 
 
 def silhouette(cam: PinholeCamera, centre: np.ndarray, radius_m: float,
