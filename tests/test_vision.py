@@ -20,7 +20,7 @@ from cpsim.vision.addon import BALL_BODY, CAMERAS, EYE_CAM, VisionAddon  # noqa:
 from cpsim.vision.cameras import EyeRenderer, PinholeCamera, camera_at  # noqa: E402
 from cpsim.vision.gaze import look_at  # noqa: E402
 from cpsim.vision.segment import ColourThreshold, detect, hsv  # noqa: E402
-from cpsim.vision.tracker import HELD, LOST, SEARCHING, TRACKING, Tracker  # noqa: E402
+from cpsim.vision.tracker import AMBIGUOUS, HELD, LOST, SEARCHING, TRACKING, Tracker  # noqa: E402
 from cpsim.vision.triangulate import triangulate  # noqa: E402
 
 
@@ -101,10 +101,19 @@ def test_tracker_filters_confirms_jumps_and_reports_losses():
     assert tr.status == TRACKING
     rep = tr.report()
     assert rep[0]["action"].startswith("waited") and rep[0]["stop_s"] == 0.1
-    assert rep[1] == {"start_s": 0.5, "stop_s": 0.7, "declared_s": 0.65,
+    # Outliers are not measurements: while the jump was being confirmed (longer than
+    # lost_after_s) the target was lost, until the re-initialisation.
+    assert rep[1] == {"start_s": 0.2, "stop_s": 0.5, "declared_s": 0.3, "cameras": [],
+                      "action": "held the last estimate"}
+    assert rep[2] == {"start_s": 0.5, "stop_s": 0.7, "declared_s": 0.65,
                       "cameras": ["left", "right"], "action": "held the last estimate"}
-    # An explained absence (own hand in front) holds without a loss.
-    assert tr.hold(0.9) == HELD and tr.update(0.95, None) != LOST
+    # An explained absence (own hand in front) holds without a loss, but does not make the
+    # estimate younger: the next unexplained miss is a loss from the last measurement.
+    assert tr.update(0.9, q) == TRACKING
+    n_losses = len(tr.losses)
+    assert tr.hold(0.95) == HELD and tr.hold(1.2) == HELD and len(tr.losses) == n_losses
+    assert tr.update(1.25, None, ("right",)) == LOST
+    assert tr.losses[-1].start_s == 0.9 and tr.losses[-1].declared_s == 1.25
 
 
 def test_vision_table_is_validated():
@@ -213,3 +222,121 @@ def test_fast_mask_agrees_with_the_hsv_definition():
         (v >= thr.val_min)
     # Only pixels exactly on a threshold may differ (float rounding of the two forms).
     assert (mask(img, thr) != ref).sum() <= 2 and ref.sum() > 1000
+
+
+def test_tracker_reports_ambiguity_and_never_confirms_a_known_distractor():
+    ball, other = np.array([0.65, -0.2, 1.6]), np.array([0.7, 0.0, 1.5])
+    tr = Tracker(gate_m=0.05, confirm_frames=3, lost_after_s=0.1)
+    # Two ball-like objects before the first fix: no measurement, the status says so.
+    assert tr.choose(0.0, [ball, other]) == (None, True)
+    assert tr.update(0.0, None, ambiguous=True) == AMBIGUOUS and tr.estimate is None
+    assert tr.choose(0.1, [ball]) == (0, False)
+    tr.update(0.1, ball)
+    # Beside the tracked ball the other one is remembered as a distractor ...
+    assert tr.choose(0.2, [other, ball]) == (1, False)
+    tr.update(0.2, ball)
+    # ... so when the ball is hidden, the distractor is never confirmed as a jump.
+    for t in (0.3, 0.4, 0.5, 0.6):
+        idx, amb = tr.choose(t, [other])
+        assert idx is None and not amb
+        tr.update(t, None, ("right", "left"))
+    assert np.allclose(tr.estimate, ball) and tr.status == LOST and not tr.jumps
+    # A new, unknown position seen confirm_frames times is a real jump (re-acquisition).
+    new = ball + [0, 0.2, 0]
+    for t in (0.7, 0.8, 0.9):
+        tr.update(t, new if tr.choose(t, [other, new])[0] is not None else None)
+    assert np.allclose(tr.estimate, new) and tr.reacquisitions() == [
+        {"at_s": 0.9, "moved_m": 0.2}]
+
+
+def test_distractors_table_is_validated():
+    with pytest.raises(ScenarioError, match=r"vision\.distractors\.0\.radius_m: missing"):
+        scenario_from_dict({"vision": {"distractors": [{"pos_m": [0.7, 0, 1.5]}]}})
+    with pytest.raises(ScenarioError, match=r"vision\.distractors: got 3; allowed: a list of "
+                                            r"tables with the keys pos_m, radius_m, colour"):
+        scenario_from_dict({"vision": {"distractors": 3}})
+    with pytest.raises(ScenarioError, match=r"vision\.distractors\.0\.colour: got "):
+        scenario_from_dict({"vision": {"distractors": [
+            {"pos_m": [0.7, 0, 1.5], "radius_m": 0.04, "colour": [2, 0, 0]}]}})
+
+
+@pytest.fixture(scope="module")
+def distractor_scene():
+    sc = scenario_from_dict({"vision": {"distractors": [
+        {"pos_m": [0.70, -0.05, 1.55], "radius_m": 0.06},
+        {"pos_m": [0.62, -0.40, 1.70], "radius_m": 0.04, "colour": [1.0, 0.45, 0.05]}]}})
+    addon = VisionAddon(sc.extra["vision"], sc)
+    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    addon.build(spec)
+    robot = load_robot(spec)
+    renderer = EyeRenderer(robot.mj_model, 320, 240)
+    yield robot, renderer
+    renderer.close()
+
+
+def _view(robot, ball, look):
+    m, d = robot.mj_model, robot.mj_data
+    cams = {e: m.camera(EYE_CAM[e]).id for e in CAMERAS}
+    d.qpos[robot.qpos_adr] = look_at(robot, robot.home_q, look, cams)
+    d.mocap_pos[int(m.body(BALL_BODY).mocapid[0])] = ball
+    mujoco.mj_forward(m, d)
+    return m, d, cams
+
+
+def test_stereo_keeps_the_ball_among_distractors_and_segmentation_agrees(distractor_scene):
+    from cpsim.vision.addon import BALL_GEOM
+    from cpsim.vision.segment import blobs
+    from cpsim.vision.stereo import match
+    from cpsim.vision.truth import detection_scores, eye_truth, silhouette
+
+    robot, renderer = distractor_scene
+    ball = np.array([0.65, -0.22, 1.60])
+    m, d, cams = _view(robot, ball, ball + [0, 0.05, 0])
+    found, labels, segs, pin = {}, {}, {}, {}
+    for e in CAMERAS:
+        img, segs[e] = renderer.render_with_segments(d, cams[e])
+        found[e], labels[e] = blobs(img, ColourThreshold())
+        pin[e] = camera_at(m, d, cams[e], 320, 240)
+        # The large reddish sphere is the largest blob: largest-blob detection would take it.
+        assert len(found[e]) == 3 and found[e][0].area_px > 1.5 * found[e][1].area_px
+    cands, _ = match(found["right"], found["left"], pin, 0.04, 0.02, 0.85)
+    # The ball and its same-size twin are stereo-consistent; the big sphere is not.
+    assert len(cands) == 2
+    errs = sorted(np.linalg.norm(c.point - ball) for c in cands)
+    assert errs[0] < 0.005 and errs[1] > 0.1
+    best = min(cands, key=lambda c: np.linalg.norm(c.point - ball))
+    g = m.geom(BALL_GEOM).id
+    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(C.PELVIS).id
+    for e, det in (("right", best.right), ("left", best.left)):
+        prec, rec = detection_scores(labels[e], det.label, segs[e], g)
+        assert prec == 1.0 and rec > 0.97, (prec, rec)
+        # The exact silhouette agrees with MuJoCo's segmentation of the unoccluded ball.
+        sil, _ = silhouette(pin[e], ball, 0.04)
+        assert abs(int(sil.sum()) - int((segs[e] == g).sum())) <= 0.03 * sil.sum()
+        tr = eye_truth(segs[e], pin[e], ball, 0.04, g, robot_geoms)
+        assert tr.cause == "visible" and tr.visible > 0.97
+    # The wrong blob (the big sphere) has precision 0 against the ball.
+    assert detection_scores(labels["right"], found["right"][0].label, segs["right"], g)[0] == 0.0
+
+
+def test_ground_truth_tells_patch_and_edge_apart(distractor_scene):
+    from cpsim.vision.addon import BALL_GEOM, PATCH_GROUP
+    from cpsim.vision.truth import eye_truth
+
+    robot, renderer = distractor_scene
+    ball = np.array([0.65, -0.22, 1.60])
+    m, d, cams = _view(robot, ball, ball)
+    g = m.geom(BALL_GEOM).id
+    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(C.PELVIS).id
+    for name in ("vision_r_eye_patch", "vision_l_eye_patch"):
+        robot_geoms[m.geom(name).id] = False
+    cam = camera_at(m, d, cams["right"], 320, 240)
+    seg = renderer.segments(d, cams["right"], (PATCH_GROUP["right"],))
+    assert eye_truth(seg, cam, ball, 0.04, g, robot_geoms).cause == "occluded by prop"
+    # The ball moved to where the right image's edge cuts it: clipped, out of view.
+    o, ray = cam.ray(319.0, 120.0)
+    edge = o + np.linalg.norm(ball - o) * ray
+    d.mocap_pos[int(m.body(BALL_BODY).mocapid[0])] = edge
+    mujoco.mj_forward(m, d)
+    t = eye_truth(renderer.segments(d, cams["right"]), cam, edge, 0.04, g, robot_geoms)
+    assert t.cause == "out of view" and 0.05 < t.out_of_view < 1.0, t
