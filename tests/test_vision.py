@@ -230,6 +230,9 @@ def test_tracker_reports_ambiguity_and_never_confirms_a_known_distractor():
     # Two ball-like objects before the first fix: no measurement, the status says so.
     assert tr.choose(0.0, [ball, other]) == (None, True)
     assert tr.update(0.0, None, ambiguous=True) == AMBIGUOUS and tr.estimate is None
+    # ... and stays so when only one of them is left in view (the eyes may have moved).
+    assert tr.choose(0.05, [other]) == (None, True)
+    tr = Tracker(gate_m=0.05, confirm_frames=3, lost_after_s=0.1)
     assert tr.choose(0.1, [ball]) == (0, False)
     tr.update(0.1, ball)
     # Beside the tracked ball the other one is remembered as a distractor ...

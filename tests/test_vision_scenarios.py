@@ -7,6 +7,8 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import json  # noqa: E402
+
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
@@ -20,19 +22,47 @@ def _run(name: str, **overrides):
     return run(load_scenario(name, overrides or None))
 
 
+# The shipped scenarios run with the segmentation ground truth at every frame (it does not
+# change the run, only what is measured), so the detector is scored against it.
+_TRUTH = {"vision.truth_every_frame": True}
+
+
 @pytest.fixture(scope="module")
 def reach_ball():
-    return _run("reach_ball")
+    return _run("reach_ball", **_TRUTH)
 
 
 @pytest.fixture(scope="module")
 def moving_ball():
-    return _run("reach_moving_ball")
+    return _run("reach_moving_ball", **_TRUTH)
 
 
 @pytest.fixture(scope="module")
 def occluded():
-    return _run("ball_occluded")
+    return _run("ball_occluded", **_TRUTH)
+
+
+def test_detector_against_segmentation_ground_truth(reach_ball, moving_ball, occluded):
+    for r in (reach_ball, moving_ball, occluded):
+        det = r.metrics["vision"]["detector"]
+        assert det["eye_frames"] == 2 * r.metrics["vision"]["frames"]
+        # Every pixel the detector gives is the ball's; it finds most of the visible ball
+        # (the shaded underside and pixels between the fingers are missed).
+        assert det["precision_min"] == 1.0, det
+        assert det["recall_mean"] > 0.93 and det["recall_min"] > 0.7, det
+        assert r.metrics["vision"]["frames_wrong_object"] == 0
+        assert r.metrics["ball_found"] and r.metrics["target_reached"]
+        assert r.metrics["failure"] is None
+
+
+def test_hand_occlusion_is_told_apart_from_loss_by_ground_truth(reach_ball, occluded):
+    v = reach_ball.metrics["vision"]
+    # At the end of the reach the hand covers the ball: that is not a loss ...
+    assert v["frames_missing_by_cause"] == {"occluded by hand": v["frames_own_hand_in_front"]}
+    assert v["frames_own_hand_in_front"] > 30 and reach_ball.metrics["frames_lost"] == 0
+    # ... while the eye patches are props: a loss, reported with its time and cause.
+    w = occluded.metrics["vision"]
+    assert w["losses"] == [{"start_s": 0.5, "stop_s": 1.3, "causes": {"occluded by prop": 24}}]
 
 
 def test_reach_ball_ends_with_the_hand_at_the_ball(reach_ball):
@@ -161,3 +191,63 @@ def test_unreachable_ball_is_refused_before_the_run():
     with pytest.raises(ScenarioError, match=r"vision\.ball_xyz_m: got \[1\.5, -0\.2, 1\.6\]; "
                                             r"allowed: a point the right fingertip reaches"):
         Simulation(sc)
+
+
+def test_distractors_do_not_take_over_the_target():
+    r = _run("reach_ball_distractor")
+    m, v = r.metrics, r.metrics["vision"]
+    assert m["ball_found"] and m["target_reached"] and m["failure"] is None
+    assert m["hand_to_ball_m"] <= 0.03 and m["ball_estimate_error_m"] <= 0.01
+    assert v["frames_wrong_object"] == 0
+    assert v["frames_ambiguous"] == 0 and m["frames_lost"] == 0
+
+
+def test_a_twin_before_the_first_fix_is_ambiguous_and_the_arm_holds(tmp_path, capsys):
+    from cpsim.cli import main
+
+    twin = '[{ pos_m = [0.66, -0.12, 1.62], radius_m = 0.04, colour = [1.0, 0.45, 0.05] }]'
+    rc = main(["run", "reach_ball_distractor", "--set", f"vision.distractors={twin}",
+               "--set", "run.duration_s=0.5", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 1 and "cpsim: run failed: ball never found" in err and "ambiguous" in err
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["ball_found"] is False and m["target_reached"] is False
+    assert m["vision"]["final_status"] == "ambiguous" and m["vision"]["frames_ambiguous"] > 10
+
+
+def test_a_ball_never_seen_fails_the_run(tmp_path, capsys):
+    from cpsim.cli import main
+
+    # gaze = false: the fixed eyes do not see the top row of the grid.
+    rc = main(["run", "reach_ball", "--set", "vision.ball_xyz_m=[0.65,-0.201,2.026]",
+               "--set", "vision.gaze=false", "--set", "run.duration_s=0.5",
+               "--out", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert rc == 1
+    assert err.strip().splitlines()[-1].startswith("cpsim: run failed: ball never found in "
+                                                   "0.50 s (ground truth: out of view")
+    assert "vision: ball never found" in out
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert (m["ball_found"], m["target_reached"], m["ball_acquired_s"]) == (False, False, None)
+
+
+def test_search_finds_a_ball_above_the_view():
+    # The top row of the grid is out of the starting view; the scan finds it.
+    r = _run("reach_ball", **{"vision.ball_xyz_m": [0.65, -0.201, 2.026],
+                              "run.duration_s": 1.0})
+    m = r.metrics
+    assert m["ball_found"] and 0.0 < m["ball_acquired_s"] < 0.6
+    assert m["search_time_s"] == pytest.approx(m["ball_acquired_s"], abs=0.04)
+    assert m["vision"]["frames_searching"] >= 1
+
+
+def test_a_ball_moved_while_hidden_is_a_loss_then_a_reacquisition():
+    r = _run("ball_occluded", **{"vision.occlude_s": [0.4, 1.0], "vision.move_at_s": 0.5,
+                                 "vision.move_by_m": [0.0, 0.12, 0.0], "run.duration_s": 1.6})
+    v = r.metrics["vision"]
+    loss = v["losses"][0]
+    assert loss["start_s"] == pytest.approx(0.4, abs=0.034)
+    assert loss["causes"].get("occluded by prop", 0) >= 17
+    assert loss["stop_s"] is not None and loss["stop_s"] >= 1.0
+    assert v["reacquired"] and v["reacquired"][0]["moved_m"] == pytest.approx(0.12, abs=0.01)
+    assert r.metrics["ball_estimate_error_m"] < 0.01

@@ -15,8 +15,8 @@ or the two detections disagree). The tracker
   not explain after the hold is a loss from that last measurement;
 - ``choose(t, points)``: of several stereo candidates, the one gated by the track; candidates
   seen beside the tracked ball are remembered as distractors and never confirmed as a jump;
-  two or more unexplained candidates (or two before the first fix) are *ambiguous*: no
-  measurement, the status says so, and the arm holds;
+  two or more unexplained candidates (or two before the first fix, after which the scene stays
+  ambiguous) are *ambiguous*: no measurement, the status says so, and the arm holds;
 - without a measurement it *holds* the last estimate (it does not extrapolate: a guess is not
   a target), and after ``lost_after_s`` without one it declares the target ``lost``; the loss
   is recorded as an interval and ends with the next accepted measurement.
@@ -91,7 +91,11 @@ class Tracker:
             return None, False
         pred = self.predict(t)
         if pred is None:
-            return (0, False) if len(points) == 1 else (None, True)
+            # Before the first fix, several ball-like objects are ambiguous, and stay so when
+            # the view changes and only one of them is left in it.
+            if len(points) > 1 or self.ambiguous_frames:
+                return None, True
+            return 0, False
         dist = [float(np.linalg.norm(p - pred)) for p in points]
         best = int(np.argmin(dist))
         if dist[best] <= self.gate_m:
