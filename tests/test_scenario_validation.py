@@ -128,6 +128,6 @@ def test_shipped_scenarios_validate():
     assert names == sorted(["reach", "reach_human", "hold", "hold_open_loop", "push", "obstacle",
                             "goal_switch", "sensor_noise", "sensor_delay", "mass_mismatch",
                             "weak_actuator", "two_arms", "reach_ball", "reach_moving_ball",
-                            "ball_occluded"])
+                            "ball_occluded", "reach_ball_distractor"])
     for n in names:
         assert load_scenario(n).name == n
