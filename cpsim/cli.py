@@ -47,11 +47,14 @@ def _print_vision_summary(m: dict[str, Any]) -> None:
     v = m.get("vision", {})
     found = (f"found at {m['ball_acquired_s']:.3f} s" if m["ball_found"] else "never found")
     est = m.get("ball_estimate_error_m")
-    causes = ", ".join(f"{c} {n}" for c, n in v.get("frames_missing_by_cause", {}).items())
+    by_cause = v.get("frames_missing_by_cause", {})
+    why = ", ".join(f"{c} {n}" for c, n in by_cause.items() if c != "occluded by hand")
+    hand = by_cause.get("occluded by hand", 0)
     print(f"  vision: ball {found} (searched {m['search_time_s']:.2f} s); estimate error "
           + ("null" if est is None else f"{est * 1e3:.1f} mm")
           + f"; hand to ball {m['hand_to_ball_m'] * 1e3:.1f} mm; "
-          f"frames lost {m['frames_lost']}" + (f" ({causes})" if causes else "")
+          f"frames lost {m['frames_lost']}" + (f" ({why})" if why else "")
+          + (f"; own hand in front {hand}" if hand else "")
           + f"; status {v.get('final_status')}")
 
 

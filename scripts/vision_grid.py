@@ -12,12 +12,23 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def main() -> int:
-    from cpsim.vision.grid import fixed_eyes_visibility, markdown, measure_grid
+    from cpsim.vision.grid import (
+        fixed_eyes_visibility,
+        markdown,
+        measure_grid,
+        stereo_frame_cost_ms,
+    )
 
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run")
     p.add_argument("--json", help="also write the rows to this JSON file")
+    p.add_argument("--cost", action="store_true", help="only time one stereo frame")
     args = p.parse_args()
+    if args.cost:
+        c = stereo_frame_cost_ms()
+        print(f"stereo frame (both eyes, 320x240): {c['colour']:.1f} ms colour detection and "
+              f"matching; {c['with_truth']:.1f} ms with the segmentation ground truth")
+        return 0
     vis = fixed_eyes_visibility()
     seen = [r for r in vis if min(r["right_visible"], r["left_visible"]) >= 0.85]
     print(f"gaze = false: both fixed eyes see the whole ball (>= 85 %) at {len(seen)}/25 "

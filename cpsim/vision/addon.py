@@ -626,9 +626,13 @@ class VisionAddon(Addon):
         if self.tracker.status == AMBIGUOUS:
             return f"ambiguous at the end (several ball-like objects); the arm held; {hand}"
         if vis["lost_at_end"]:
-            since = self.tracker.losses[-1].start_s
-            last = next((f[5] for f in reversed(self.frames) if f[5] is not None), "unknown")
-            return f"target lost since {since:.2f} s and not re-acquired ({last}); {hand}"
+            last = self.tracker.losses[-1].start_s
+            if vis["losses"] and vis["losses"][-1]["stop_s"] is None:
+                loss = vis["losses"][-1]
+                why = ", ".join(f"{c} {n}" for c, n in loss["causes"].items())
+                return (f"target lost at {loss['start_s']:.2f} s ({why} frames) and not "
+                        f"re-acquired; last measured at {last:.2f} s; {hand}")
+            return f"target lost (last measured at {last:.2f} s) and not re-acquired; {hand}"
         if not m["target_reached"]:
             return f"target not reached: {hand} (limit {REACH_TOL_M * 1e3:.0f} mm)"
         return None

@@ -2,9 +2,10 @@
 
 ``measure_grid`` runs ``reach_ball`` with the ball on each grid target (gaze on) and returns a
 row per target: where it is, when the ball was first fixed in stereo, and where the hand
-ended. ``fixed_eyes_visibility`` renders the fixed eyes (gaze = false: looking at the middle of
-the workspace) once per target and says which targets both eyes see whole, from the
-segmentation ground truth. ``scripts/vision_grid.py`` prints both as Markdown tables.
+ended. ``fixed_eyes_visibility`` renders the fixed eyes (gaze = false: looking at the middle
+of the workspace) once per target and says how much of the ball each eye sees, from the
+segmentation ground truth. ``stereo_frame_cost_ms`` times one stereo frame.
+``scripts/vision_grid.py`` prints them.
 """
 
 from __future__ import annotations
@@ -81,6 +82,60 @@ def fixed_eyes_visibility() -> list[dict[str, Any]]:
     finally:
         renderer.close()
     return rows
+
+
+def stereo_frame_cost_ms(blocks: int = 5, n: int = 20) -> dict[str, float]:
+    """Median time [ms] of one stereo frame at the default 320x240 (ball at the grid centre):
+    both eyes rendered, segmented into blobs and matched (``colour``), and the same plus the
+    segmentation ground truth of both eyes (``with_truth``, what a frame without a
+    measurement, or every frame with truth_every_frame, costs)."""
+    import time
+
+    from cpsim.scenario import scenario_from_dict
+    from cpsim.vision.addon import BALL_BODY, CAMERAS, EYE_CAM, VisionAddon
+    from cpsim.vision.cameras import EyeRenderer, camera_at
+    from cpsim.vision.gaze import look_at
+    from cpsim.vision.segment import ColourThreshold, blobs
+    from cpsim.vision.stereo import match
+
+    sc = scenario_from_dict({"vision": {}})
+    v = sc.extra["vision"]
+    addon = VisionAddon(v, sc)
+    spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
+    addon.build(spec)
+    robot = load_robot(spec)
+    m, d = robot.mj_model, robot.mj_data
+    cams = {e: m.camera(EYE_CAM[e]).id for e in CAMERAS}
+    p = robot.reach_targets()[1][12]
+    d.qpos[robot.qpos_adr] = look_at(robot, robot.home_q, p, cams)
+    d.mocap_pos[int(m.body(BALL_BODY).mocapid[0])] = p
+    mujoco.mj_forward(m, d)
+    renderer, thr = EyeRenderer(m, v["width"], v["height"]), ColourThreshold()
+
+    def frame(truth: bool) -> None:
+        found, pins = {}, {}
+        for e in CAMERAS:
+            found[e], _ = blobs(renderer.render(d, cams[e]), thr, v["min_area_px"])
+            pins[e] = camera_at(m, d, cams[e], v["width"], v["height"])
+            if truth:
+                renderer.segments(d, cams[e])
+        match(found["right"], found["left"], pins, v["ball_radius_m"], v["max_ray_gap_m"],
+              v["min_area_ratio"])
+
+    out = {}
+    try:
+        for name, truth in (("colour", False), ("with_truth", True)):
+            frame(truth)
+            per = []
+            for _ in range(blocks):
+                t0 = time.perf_counter()
+                for _ in range(n):
+                    frame(truth)
+                per.append((time.perf_counter() - t0) / n * 1e3)
+            out[name] = float(np.median(per))
+    finally:
+        renderer.close()
+    return out
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
