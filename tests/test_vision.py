@@ -222,6 +222,15 @@ def test_fast_mask_agrees_with_the_hsv_definition():
         (v >= thr.val_min)
     # Only pixels exactly on a threshold may differ (float rounding of the two forms).
     assert (mask(img, thr) != ref).sum() <= 2 and ref.sum() > 1000
+    # The compiled mask is the numpy one, bit for bit, whatever the thresholds.
+    from cpsim.vision.segment import mask_numpy
+
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        lo = float(rng.uniform(0, 60))
+        t = ColourThreshold(lo, float(rng.uniform(lo, 360)), float(rng.uniform(0, 1)),
+                            float(rng.uniform(0, 1)))
+        assert np.array_equal(mask(img, t), mask_numpy(img, t))
 
 
 def test_tracker_reports_ambiguity_and_never_confirms_a_known_distractor():
