@@ -352,3 +352,27 @@ def test_ground_truth_tells_patch_and_edge_apart(distractor_scene):
     mujoco.mj_forward(m, d)
     t = eye_truth(renderer.segments(d, cams["right"]), cam, edge, 0.04, g, robot_geoms)
     assert t.cause == "out of view" and 0.05 < t.out_of_view < 1.0, t
+
+
+def test_loss_accounting_counts_everything_but_the_own_hand():
+    from cpsim.vision.report import FrameRecord, count_causes, frame_cause, loss_intervals
+    from cpsim.vision.truth import EyeTruth
+
+    hand, prop = EyeTruth(100, 0.6, 0.4, 0.0, 0.0), EyeTruth(100, 0.0, 0.0, 1.0, 0.0)
+    edge, clear = EyeTruth(100, 0.7, 0.0, 0.0, 0.3), EyeTruth(100, 0.99, 0.0, 0.01, 0.0)
+    assert [e.cause for e in (hand, prop, edge, clear)] == [
+        "occluded by hand", "occluded by prop", "out of view", "visible"]
+    # The hand explains a frame only when it explains every eye that missed.
+    assert frame_cause({"right": hand, "left": hand}, ("right", "left")) == "occluded by hand"
+    assert frame_cause({"right": hand, "left": prop}, ("right", "left")) == "occluded by prop"
+    assert frame_cause({"right": hand, "left": prop}, ("right",)) == "occluded by hand"
+    z = np.zeros(3)
+    causes = [None, "occluded by hand", "occluded by prop", "occluded by prop", None,
+              "out of view", "visible"]
+    frames = [FrameRecord(0.1 * i, z, z, c is None, 0, c, ()) for i, c in enumerate(causes)]
+    assert [f.lost for f in frames] == [False, False, True, True, False, True, True]
+    assert count_causes(frames) == {"occluded by hand": 1, "occluded by prop": 2,
+                                    "out of view": 1, "visible": 1}
+    assert loss_intervals(frames) == [
+        {"start_s": 0.2, "stop_s": 0.4, "causes": {"occluded by prop": 2}},
+        {"start_s": 0.5, "stop_s": None, "causes": {"out of view": 1, "visible": 1}}]

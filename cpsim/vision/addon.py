@@ -57,10 +57,19 @@ from cpsim.runner import ADDONS, Addon
 from cpsim.vision import schema as _schema  # noqa: F401  (registers [vision])
 from cpsim.vision.cameras import EyeRenderer, PinholeCamera, camera_at
 from cpsim.vision.gaze import GazeController, ScanPattern, look_at
+from cpsim.vision.report import (
+    REACH_TOL_M,
+    FrameRecord,
+    count_causes,
+    detector_summary,
+    failure_line,
+    frame_cause,
+    loss_intervals,
+)
 from cpsim.vision.segment import ColourThreshold, Detection, blobs
 from cpsim.vision.stereo import Candidate, expected_area_px, match
 from cpsim.vision.tracker import AMBIGUOUS, LOST, STATUS_NAMES, TRACKING, Tracker
-from cpsim.vision.truth import EyeTruth, detection_scores, eye_truth
+from cpsim.vision.truth import detection_scores, eye_truth
 
 if TYPE_CHECKING:
     from cpsim.runner import RunResult, Simulation
@@ -83,8 +92,6 @@ BALL_RGBA = (1.0, 0.45, 0.05, 1.0)
 HAND_AREA_RATIO = 0.97
 #: Tries to draw a reachable random ball position.
 _DRAWS = 50
-#: The target is reached when the fingertip ends this close to the ball [m].
-REACH_TOL_M = 0.03
 #: Distractor spheres: body and geom names (index appended).
 DISTRACTOR_BODY = "vision_distractor"
 #: The own-hand rule: a partial blob explains a missing ball when this fraction of its pixels
@@ -216,9 +223,7 @@ class VisionAddon(Addon):
         self.log_occluded = np.zeros((n, 2), dtype=bool)
         self._uv = np.full((2, 2), np.nan)
         self._area = np.zeros(2, dtype=np.int32)
-        #: Per camera frame: (t, estimate or None, true ball, measured, status, truth cause of a
-        #: missing measurement or None, missing eyes).
-        self.frames: list[tuple] = []
+        self.frames: list[FrameRecord] = []
         #: Detector precision and recall per eye and frame (with truth_every_frame).
         self.scores: list[tuple[float, float]] = []
         self.wrong_object = 0
@@ -375,15 +380,15 @@ class VisionAddon(Addon):
             eyes = {e: eye_truth(segs[e], cams[e], truth, v["ball_radius_m"], self.ball_geom,
                                  self.robot_geoms) for e in CAMERAS}
             if z is None:
-                cause = _frame_cause(eyes, missed)
+                cause = frame_cause(eyes, missed)
             if v["truth_every_frame"]:
                 for e in CAMERAS:
                     det = seen[e] or (found[e][0] if found[e] else None)
                     self.scores.append(detection_scores(labels[e], det.label if det else 0,
                                                         segs[e], self.ball_geom))
         est = tr.estimate
-        self.frames.append((t, None if est is None else est.copy(), truth, z is not None,
-                            status, cause, missed))
+        self.frames.append(FrameRecord(t, None if est is None else est.copy(), truth,
+                                       z is not None, status, cause, missed))
         if self.gaze is not None:
             self._gaze(t, seen, found, cams)
         if status == TRACKING and est is not None:
@@ -538,51 +543,45 @@ class VisionAddon(Addon):
                 "vision_valid": self.log_valid, "vision_occluded": self.log_occluded}
 
     def metrics(self, sim: Simulation, result: RunResult) -> dict[str, Any]:
-        tr = self.tracker
-        errs = [float(np.linalg.norm(f[1] - f[2])) for f in self.frames if f[1] is not None]
-        q_end = result.log["q"][-1]
+        tr, frames = self.tracker, self.frames
+        errs = [float(np.linalg.norm(f.estimate - f.ball)) for f in frames
+                if f.estimate is not None]
         dk = mujoco.MjData(sim.model)
-        dk.qpos[sim.robot.qpos_adr] = q_end
+        dk.qpos[sim.robot.qpos_adr] = result.log["q"][-1]
         dk.mocap_pos[:] = sim.data.mocap_pos
         mujoco.mj_kinematics(sim.model, dk)
         tip = dk.site_xpos[sim.model.site(constants.R_FINGERTIP).id]
-        ball_end = result.log["vision_ball"][-1]
-        hand_to_ball = float(np.linalg.norm(tip - ball_end))
+        hand_to_ball = float(np.linalg.norm(tip - result.log["vision_ball"][-1]))
         found = tr.first_seen_s is not None
         t_end = float(result.log["t"][-1])
         if self.searching_since is not None:
             self._searching(t_end, False)
         search_s = self.search_time_s if self.gaze is not None else (
             tr.first_seen_s if found else t_end)
-        after = [f for f in self.frames if found and f[0] >= tr.first_seen_s]
-        by_cause: dict[str, int] = {}
-        for f in after:
-            if not f[3]:
-                by_cause[f[5]] = by_cause.get(f[5], 0) + 1
-        lost = sum(n for c, n in by_cause.items() if c != "occluded by hand")
-        reached = bool(found and hand_to_ball <= REACH_TOL_M)
+        after = [f for f in frames if found and f.t >= tr.first_seen_s]
+        lost = sum(f.lost for f in after)
         out = {
             "ball_found": found,
             "ball_acquired_s": tr.first_seen_s,
             "search_time_s": round(float(search_s), 4),
-            "target_reached": reached,
+            "target_reached": bool(found and hand_to_ball <= REACH_TOL_M),
             "ball_estimate_error_m": errs[-1] if errs else None,
             "ball_estimate_rms_m": float(np.sqrt(np.mean(np.square(errs)))) if errs else None,
             "hand_to_ball_m": hand_to_ball,
             "frames_lost": lost,
         }
         vis = {
-            "frames": len(self.frames),
+            "frames": len(frames),
             "frames_lost": lost,
-            "frames_searching": sum(1 for f in self.frames if not found or f[0] < tr.first_seen_s),
-            "frames_missing_by_cause": dict(sorted(by_cause.items())),
+            "frames_searching": len(frames) - len(after),
+            "frames_missing_by_cause": count_causes(after),
             "frames_own_hand_in_front": self.hand_frames,
             "frames_missed_by_camera": dict(self.missed),
             "frames_ambiguous": tr.ambiguous_frames,
             "frames_wrong_object": self.wrong_object,
             "rejected": dict(sorted(self.rejected.items())),
             "first_seen_s": tr.first_seen_s,
-            "losses": _loss_intervals(after),
+            "losses": loss_intervals(after),
             "target_lost": tr.report(),
             "reacquired": tr.reacquisitions(),
             "distractors_seen_m": [[round(float(x), 3) for x in p] for p in tr.distractors],
@@ -595,47 +594,11 @@ class VisionAddon(Addon):
             "ball_end_m": [float(x) for x in self.end_xyz],
         }
         if self.scores:
-            prec = np.array([p for p, _ in self.scores])
-            rec = np.array([r for _, r in self.scores])
-            vis["detector"] = {
-                "eye_frames": len(self.scores),
-                "precision_mean": _nanstat(np.nanmean, prec),
-                "precision_min": _nanstat(np.nanmin, prec),
-                "recall_mean": _nanstat(np.nanmean, rec),
-                "recall_min": _nanstat(np.nanmin, rec)}
-        out["failure"] = self._failure(out, vis, t_end)
+            vis["detector"] = detector_summary(self.scores)
+        out["failure"] = failure_line(out, vis, frames, t_end, self.goal_xyz is not None,
+                                      tr.status == AMBIGUOUS, tr.last_good_s)
         out["vision"] = vis
         return out
-
-    def _failure(self, m: dict[str, Any], vis: dict[str, Any], t_end: float) -> str | None:
-        """One line saying why the run failed at its task, or None."""
-        if not m["ball_found"]:
-            causes = {}
-            for f in self.frames:
-                if f[5] is not None:
-                    causes[f[5]] = causes.get(f[5], 0) + 1
-            why = max(causes, key=causes.get) if causes else "not seen"
-            extra = (f"; {vis['frames_ambiguous']} ambiguous frames"
-                     if vis["frames_ambiguous"] else "")
-            return (f"ball never found in {t_end:.2f} s (ground truth: {why} in "
-                    f"{causes.get(why, 0)}/{len(self.frames)} frames{extra}); the arm stayed at "
-                    "its start")
-        hand = f"hand {m['hand_to_ball_m'] * 1e3:.0f} mm from the ball"
-        if self.goal_xyz is None:
-            return f"ball seen but never a reachable, unambiguous target; the arm held; {hand}"
-        if self.tracker.status == AMBIGUOUS:
-            return f"ambiguous at the end (several ball-like objects); the arm held; {hand}"
-        if vis["lost_at_end"]:
-            last = self.tracker.losses[-1].start_s
-            if vis["losses"] and vis["losses"][-1]["stop_s"] is None:
-                loss = vis["losses"][-1]
-                why = ", ".join(f"{c} {n}" for c, n in loss["causes"].items())
-                return (f"target lost at {loss['start_s']:.2f} s ({why} frames) and not "
-                        f"re-acquired; last measured at {last:.2f} s; {hand}")
-            return f"target lost (last measured at {last:.2f} s) and not re-acquired; {hand}"
-        if not m["target_reached"]:
-            return f"target not reached: {hand} (limit {REACH_TOL_M * 1e3:.0f} mm)"
-        return None
 
     def info(self) -> dict[str, Any]:
         v = self.table
@@ -647,40 +610,6 @@ class VisionAddon(Addon):
 
 def _other(eye: str) -> str:
     return "left" if eye == "right" else "right"
-
-
-def _frame_cause(eyes: dict[str, EyeTruth], missed: tuple[str, ...]) -> str:
-    """Ground-truth cause of a frame without a measurement: the own hand only when it
-    explains every eye that missed; otherwise the first other cause among them."""
-    causes = [eyes[e].cause for e in (missed or CAMERAS)]
-    if all(c == "occluded by hand" for c in causes):
-        return "occluded by hand"
-    others = [c for c in causes if c != "occluded by hand"]
-    return others[0]
-
-
-def _loss_intervals(frames: list[tuple]) -> list[dict[str, Any]]:
-    """Runs of consecutive lost frames (no measurement, not the own hand): start and stop
-    (first frame with a measurement or the hand after it; None: until the end) [s], and
-    the causes with their frame counts."""
-    out: list[dict[str, Any]] = []
-    cur: dict[str, Any] | None = None
-    for f in frames:
-        lost = not f[3] and f[5] != "occluded by hand"
-        if lost:
-            if cur is None:
-                cur = {"start_s": round(f[0], 4), "stop_s": None, "causes": {}}
-                out.append(cur)
-            cur["causes"][f[5]] = cur["causes"].get(f[5], 0) + 1
-        elif cur is not None:
-            cur["stop_s"] = round(f[0], 4)
-            cur = None
-    return out
-
-
-def _nanstat(fn: Any, x: np.ndarray) -> float | None:
-    x = x[np.isfinite(x)]
-    return float(fn(x)) if x.size else None
 
 
 ADDONS["vision"] = VisionAddon
