@@ -53,7 +53,8 @@ def _print_vision_summary(m: dict[str, Any]) -> None:
     print(f"  vision: ball {found} (searched {m['search_time_s']:.2f} s); estimate error "
           + ("null" if est is None else f"{est * 1e3:.1f} mm")
           + f"; hand to ball {m['hand_to_ball_m'] * 1e3:.1f} mm; "
-          f"frames lost {m['frames_lost']}" + (f" ({why})" if why else "")
+          f"frames lost {'null' if m['frames_lost'] is None else m['frames_lost']}"
+          + (f" ({why})" if why else "")
           + (f"; own hand in front {hand}" if hand else "")
           + f"; status {v.get('final_status')}")
 

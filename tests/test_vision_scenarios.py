@@ -213,7 +213,7 @@ def test_a_twin_before_the_first_fix_is_ambiguous_and_the_arm_holds(tmp_path, ca
     rc = main(["run", "reach_ball_distractor", "--set", f"vision.distractors={twin}",
                "--set", "run.duration_s=0.5", "--out", str(tmp_path)])
     err = capsys.readouterr().err
-    assert rc == 1 and "cpsim: run failed: ball never found" in err and "ambiguous" in err
+    assert rc == 1 and "cpsim: run failed: ambiguous: several ball-like objects" in err
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["ball_found"] is False and m["target_reached"] is False
     assert m["vision"]["final_status"] == "ambiguous" and m["vision"]["frames_ambiguous"] > 10
@@ -232,7 +232,8 @@ def test_a_ball_never_seen_fails_the_run(tmp_path, capsys):
                                                    "0.50 s (ground truth: out of view")
     assert "vision: ball never found" in out
     m = json.loads((tmp_path / "metrics.json").read_text())
-    assert (m["ball_found"], m["target_reached"], m["ball_acquired_s"]) == (False, False, None)
+    assert (m["ball_found"], m["target_reached"], m["ball_acquired_s"], m["frames_lost"]) == (
+        False, False, None, None)
 
 
 def test_search_finds_a_ball_above_the_view():

@@ -37,8 +37,9 @@ within ``REACH_TOL_M`` of the ball at the end); ``failure`` (one line, None when
 ``ball_estimate_rms_m`` its RMS over the frames since the first fix; ``hand_to_ball_m`` is
 |fingertip - ball| at the end; ``frames_lost`` counts the camera frames after the first fix
 without a measurement that the ground truth does not explain as the robot's own hand in
-front. The ``vision`` dict holds the loss report (``losses``: ground-truth intervals with their
-causes; ``target_lost``: the tracker's own view), re-acquisitions, counts by cause.
+front (null when the ball was never found). The ``vision`` dict holds the loss report
+(``losses``: ground-truth intervals with their causes; ``target_lost``: the tracker's own
+view), re-acquisitions, counts by cause.
 """
 
 from __future__ import annotations
@@ -559,7 +560,8 @@ class VisionAddon(Addon):
         search_s = self.search_time_s if self.gaze is not None else (
             tr.first_seen_s if found else t_end)
         after = [f for f in frames if found and f.t >= tr.first_seen_s]
-        lost = sum(f.lost for f in after)
+        # Without a first fix there was nothing to lose: null, not a flattering 0.
+        lost = sum(f.lost for f in after) if found else None
         out = {
             "ball_found": found,
             "ball_acquired_s": tr.first_seen_s,

@@ -91,14 +91,15 @@ def failure_line(m: dict[str, Any], vis: dict[str, Any], frames: list[FrameRecor
                  last_measured_s: float | None) -> str | None:
     """One line saying why the run failed at its task (never found; never a usable target;
     ambiguous at the end; lost and not re-acquired; not reached), or None."""
+    if not m["ball_found"] and vis["frames_ambiguous"]:
+        return (f"ambiguous: several ball-like objects in view ({vis['frames_ambiguous']}/"
+                f"{len(frames)} frames), none told apart as the ball; the arm stayed at its "
+                "start")
     if not m["ball_found"]:
         causes = count_causes(frames)
         why = max(causes, key=lambda c: causes[c]) if causes else "not seen"
-        extra = (f"; {vis['frames_ambiguous']} ambiguous frames" if vis["frames_ambiguous"]
-                 else "")
         return (f"ball never found in {t_end:.2f} s (ground truth: {why} in "
-                f"{causes.get(why, 0)}/{len(frames)} frames{extra}); the arm stayed at its "
-                "start")
+                f"{causes.get(why, 0)}/{len(frames)} frames); the arm stayed at its start")
     hand = f"hand {m['hand_to_ball_m'] * 1e3:.0f} mm from the ball"
     if not goal_set:
         return f"ball seen but never a reachable, unambiguous target; the arm held; {hand}"

@@ -120,7 +120,7 @@ class Tracker:
             self._missed.update(missed)
             self.ambiguous_frames += bool(ambiguous)
             if self.estimate is None:
-                self.status = AMBIGUOUS if ambiguous else SEARCHING
+                self.status = AMBIGUOUS if self.ambiguous_frames else SEARCHING
                 return self.status
             if self.losses and self.losses[-1].stop_s is None:
                 self.losses[-1].cameras.update(missed)
