@@ -18,8 +18,8 @@ from cpsim import limits
 from cpsim.cli import main
 from cpsim.errors import CpsimError, PolicyFileError, ScenarioError
 from cpsim.policy import fit, load_policy, min_jerk
-from cpsim.runner import load_log, run
 from cpsim.scenario import load_scenario, scenario_from_dict
+from cpsim.sim import load_log, run
 from cpsim.sweep import load_sweep
 from cpsim.sweep.results import RESULTS_CSV, ResultsTable, columns, read_results
 
@@ -47,7 +47,7 @@ def short_log(tmp_path_factory):
     """A saved log of a 0.2 s reach, and the result it came from."""
     d = tmp_path_factory.mktemp("log")
     result = run(load_scenario("reach", {"run.duration_s": 0.2}))
-    from cpsim.runner import save_log
+    from cpsim.sim import save_log
 
     save_log(result, d / "log.npz")
     return d / "log.npz", result
@@ -260,7 +260,7 @@ def no_simulation(monkeypatch):
     """Fail loudly if the command simulates: its refusal must come first."""
     def boom(*a, **k):
         raise AssertionError("simulated before refusing --out")
-    monkeypatch.setattr("cpsim.runner.run", boom)
+    monkeypatch.setattr("cpsim.sim.run", boom)
 
 
 def test_an_unusable_out_is_refused_before_any_simulation(tmp_path, capsys, no_simulation):

@@ -149,7 +149,7 @@ class _Accepted(Exception):
 
 
 def _build_only(scenario: Any, **_: Any) -> Any:
-    from cpsim.runner import Simulation
+    from cpsim.sim import Simulation
 
     Simulation(scenario).prepare()  # reads the policy file or demo, compiles the robot
     raise _Accepted
@@ -179,7 +179,7 @@ def cli(argv: list[Any]) -> tuple[int, str]:
 def build_only():
     """``cpsim run`` builds the Simulation but does not run its loop."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("cpsim.runner.run", _build_only)
+        mp.setattr("cpsim.sim.run", _build_only)
         yield
 
 
@@ -357,8 +357,8 @@ def test_fuzz_policy_json(policy_doc, data):
 @pytest.fixture(scope="module")
 def small_log():
     """The arrays and meta of a saved 0.05 s reach."""
-    from cpsim.runner import run, save_log
     from cpsim.scenario import load_scenario
+    from cpsim.sim import run, save_log
 
     with tempfile.TemporaryDirectory() as d:
         save_log(run(load_scenario("reach", {"run.duration_s": 0.05})), Path(d) / "log.npz")

@@ -11,6 +11,7 @@ from cpsim.kinds import KINDS
 
 __all__ = ["REQUIRED", "Field"]  # re-exported: the scenario format's building blocks
 
+
 RUN = {
     "name": Field("str", None, doc="Scenario name (defaults to the file's stem)."),
     "description": Field("str", "", doc="One line shown by `cpsim list`."),
