@@ -210,6 +210,30 @@ def cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_metrics(args: argparse.Namespace) -> int:
+    """Recompute a run's metrics from its saved log alone (the log is the product)."""
+    import json
+
+    from cpsim.outputs import write_json
+    from cpsim.sim import compute_metrics, load_log
+
+    if args.out:
+        from cpsim.outputs import check_out_file
+
+        check_out_file(args.out)
+    res = load_log(args.log)
+    if "vision" in res.meta:
+        raise CpsimError(f"{args.log}: a vision run; allowed: a log without [vision] (the "
+                         "vision metrics need the eye cameras, which the log does not keep)")
+    metrics = compute_metrics(res.log, res.meta)
+    if args.out:
+        write_json(args.out, metrics)
+        print(f"wrote {args.out}")
+    else:
+        print(json.dumps(metrics, indent=2, allow_nan=False))
+    return 0
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from cpsim.outputs import check_out_file
     from cpsim.render.video import render_video
@@ -270,6 +294,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="put the runs next to each other, each panel WIDTH x HEIGHT")
     _add_video_args(v)
     v.set_defaults(func=cmd_render)
+
+    mt = sub.add_parser("metrics", help="recompute metrics.json from a saved log.npz")
+    mt.add_argument("log", help="a log.npz written by cpsim run")
+    mt.add_argument("--out", help="metrics file to write (default: print it)")
+    mt.set_defaults(func=cmd_metrics)
 
     for name, mod, help_ in _EXTRA_COMMANDS:
         try:

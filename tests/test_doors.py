@@ -104,7 +104,7 @@ def test_a_policy_json_with_too_many_basis_functions_is_refused(tmp_path):
     data = {"format_version": 1, **pol.to_dict(), "n_basis": 100_000}
     f = tmp_path / "p.json"
     f.write_text(json.dumps(data))
-    with pytest.raises(PolicyFileError, match=f"allowed: at most 30 DOF and {limits.MAX_BASIS}"):
+    with pytest.raises(PolicyFileError, match=f"allowed: at most {limits.MAX_DOF} DOF and {limits.MAX_BASIS}"):
         load_policy(f)
 
 

@@ -52,8 +52,13 @@ def test_metrics_are_a_function_of_the_saved_log(tmp_path):
     saved = json.loads((out / "metrics.json").read_text())
     log = load_log(out / "log.npz")
     again = json.loads(json.dumps(compute_metrics(log.log, log.meta)))
-    saved.pop("timing")
     assert again == saved
+    # ...and `cpsim metrics` writes the same file, byte for byte
+    assert main(["metrics", str(out / "log.npz"), "--out", str(tmp_path / "again.json")]) == 0
+    assert (tmp_path / "again.json").read_bytes() == (out / "metrics.json").read_bytes()
+    # a log that is not one is the usual one-line refusal
+    (tmp_path / "bad.npz").write_bytes(b"PK\x03\x04 truncated")
+    assert main(["metrics", str(tmp_path / "bad.npz")]) == 2
 
 
 def test_mujoco_instability_is_a_diverged_run_with_its_cause(tmp_path, capsys, monkeypatch):

@@ -8,12 +8,19 @@ report.md and report.json.
 
 from __future__ import annotations
 
-from cpsim.reaching.dataset import (
-    Dataset,
-    demo_for_target,
-    load_dataset,
-    make_dataset,
-    save_dataset,
-)
+from typing import Any
 
-__all__ = ["Dataset", "demo_for_target", "load_dataset", "make_dataset", "save_dataset"]
+#: Public names, loaded on first use (the dataset's inverse kinematics imports the engines;
+#: the ``cpsim`` command builds its parsers without them).
+_LAZY = ("Dataset", "demo_for_target", "load_dataset", "make_dataset", "save_dataset")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        from cpsim.reaching import dataset
+
+        return getattr(dataset, name)
+    raise AttributeError(f"module 'cpsim.reaching' has no attribute {name!r}")
+
+
+__all__ = list(_LAZY)

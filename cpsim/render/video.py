@@ -162,11 +162,18 @@ def render_video(results: Sequence[Any], out_path: Path, *, camera: str = "three
     return out_path
 
 
-def _eye_panel(result: Any, width: int) -> Any:
-    """The eye-camera panel of a vision run, two views side by side across ``width``."""
-    if "vision" not in result.meta:
-        return None
-    from cpsim.vision.panel import EyePanel
+#: Panels drawn under the scene for a log whose metadata has the key: the module and class of
+#: each (an addon's plug-in, found by name so that rendering does not depend on the addon).
+PANELS = {"vision": ("cpsim.vision.panel", "EyePanel")}
 
-    w = (width // 2) & ~1
-    return EyePanel(result, width=w, height=(w * 3 // 4) & ~1)
+
+def _eye_panel(result: Any, width: int) -> Any:
+    """The panel of an addon's run (the eye cameras of a vision run), across ``width``."""
+    import importlib
+
+    for key, (module, name) in PANELS.items():
+        if key in result.meta:
+            panel = getattr(importlib.import_module(module), name)
+            w = (width // 2) & ~1
+            return panel(result, width=w, height=(w * 3 // 4) & ~1)
+    return None

@@ -27,8 +27,17 @@ from cpsim.scenario.schema import (
 )
 from cpsim.scenario.types import Perturbation, Scenario
 
-#: Physics step of the model [s]; the control period must be a whole multiple of it.
-PHYSICS_DT_S = 0.001
+
+@functools.lru_cache(maxsize=1)
+def physics_dt_s() -> float:
+    """The scene's physics step [s], read from its ``<option timestep>`` (MuJoCo's default
+    0.002 s when absent); the control period must be a whole multiple of it."""
+    from xml.etree import ElementTree
+
+    from cpsim import constants
+
+    option = ElementTree.parse(constants.SCENE_XML).getroot().find("option")
+    return float(option.get("timestep", 0.002)) if option is not None else 0.002
 
 
 #: What a name that becomes an output folder (out/<name>) may be.
@@ -304,10 +313,11 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
         raise chk.fail("run.name", run["name"], NAME_ALLOWED)
 
     period = 1.0 / run["control_hz"]
-    n_sub = round(period / PHYSICS_DT_S)
-    if n_sub < 1 or abs(n_sub * PHYSICS_DT_S - period) > 1e-9:
+    step = physics_dt_s()
+    n_sub = round(period / step)
+    if n_sub < 1 or abs(n_sub * step - period) > 1e-9:
         raise chk.fail("run.control_hz", run["control_hz"], "a rate whose period is a whole "
-                       f"multiple of the {PHYSICS_DT_S * 1e3:g} ms physics step "
+                       f"multiple of the {step * 1e3:g} ms physics step "
                        "(1000, 500, 250, 200, 100 ... Hz)")
 
     # The policy's source and goal.

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from cpsim.fields import REQUIRED, Field
 from cpsim.kinds import KINDS
+from cpsim.limits import MAX_BASIS, MAX_DURATION_S
 
 __all__ = ["REQUIRED", "Field"]  # re-exported: the scenario format's building blocks
 
@@ -15,7 +16,7 @@ __all__ = ["REQUIRED", "Field"]  # re-exported: the scenario format's building b
 RUN = {
     "name": Field("str", None, doc="Scenario name (defaults to the file's stem)."),
     "description": Field("str", "", doc="One line shown by `cpsim list`."),
-    "duration_s": Field("float", 3.0, "s", "Simulated time.", min=0.0, max=600.0,
+    "duration_s": Field("float", 3.0, "s", "Simulated time.", min=0.0, max=MAX_DURATION_S,
                         exclusive_min=True),
     "control_hz": Field("float", 1000.0, "Hz", "Control rate; its period must be a whole "
                         "multiple of the physics step (1 ms).", min=1.0, max=1000.0),
@@ -46,7 +47,7 @@ POLICY = {
     "demo_duration_s": Field("float", 2.0, "s", "Duration of the minimum-jerk demonstration.",
                              min=0.2, max=20.0),
     "kind": Field("str", "cp2001", doc="Policy kind.", choices=("cp2001", "dmp")),
-    "n_basis": Field("int", 25, doc="Basis functions per DOF.", min=2, max=200),
+    "n_basis": Field("int", 25, doc="Basis functions per DOF.", min=2, max=MAX_BASIS),
     "method": Field("str", "rls", doc="Fitting method.", choices=("rls", "lwr", "lsq")),
     "time_scale": Field("float", 1.0, doc="Speed factor applied to the fitted policy.",
                         min=0.05, max=20.0),

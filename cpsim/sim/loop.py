@@ -537,8 +537,6 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
     result.metrics = compute_metrics(result.log, result.meta)
     for addon in sim.addons:
         result.metrics.update(addon.metrics(sim, result))
-    result.metrics["timing"] = {"wall_time_s": wall, "real_time_factor":
-                                float(result.log["t"][-1] / wall) if wall else None}
     return result
 
 
