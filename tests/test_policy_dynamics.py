@@ -157,7 +157,9 @@ def test_integrator_convergence_order(demo, kind):
         return np.polyfit(np.log(dts), np.log(e), 1)[0]
 
     assert 0.9 < slope([4e-3, 2e-3, 1e-3, 5e-4], "euler") < 1.1
-    assert 3.6 < slope([1.6e-2, 8e-3, 4e-3, 2e-3], "rk4") < 5.0
+    # steps no longer than cp2001's sub-step limit (~5 ms here): a longer dt is split
+    rk4_dts = [4e-3, 2e-3, 1e-3, 5e-4] if kind == "cp2001" else [1.6e-2, 8e-3, 4e-3, 2e-3]
+    assert 3.6 < slope(rk4_dts, "rk4") < 5.0
 
 
 def test_first_euler_step_uses_phase_at_t(demo):

@@ -121,7 +121,9 @@ class Policy(abc.ABC):
         self._m = self._check_integrator(self.integrator_)
         if self.backend not in ("numba", "numpy"):
             raise InputError(f"backend must be 'numba' or 'numpy'; got {self.backend!r}")
-        self._CH = np.ascontiguousarray(np.stack([self.centers, 0.5 / self.widths**2]))
+        if np.any(np.diff(self.centers) < 0):
+            raise InputError(f"centers must be ascending; got {self.centers}")
+        self._CH = K.basis_table(self.centers, self.widths)
         self._Q = K.new_cache(N)
         self._P = np.zeros(8)
         self._pack()

@@ -21,13 +21,16 @@ row   cp2001                 dmp
 ``P`` packs the scalar gains, already multiplied by the time scale:
 cp2001 ``[a_v, a_y, a_r, a_s, beta, b, a_py, a_pr]``;
 dmp ``[k, a_z, beta_z, a_x, a_py, a_pr, 0, 0]``.
-``CH`` is ``(2, n_basis)``: centres and ``h = 1 / (2 sigma^2)``. ``W`` is ``(n_dof, n_basis)``.
+``CH`` is ``(4, n_basis)`` from :func:`basis_table`: centres, ``h = 1 / (2 sigma^2)`` and
+the running minima of h used to bound the skipped terms. ``W`` is ``(n_dof, n_basis)``.
 ``Q`` is a ``(4, 2 n_basis + 4)`` scratch cache of basis terms (see :func:`new_cache`).
 
 Integrators: ``EULER`` (explicit, order 1) and ``RK4`` (classical, order 4). Either takes the
 state at t to t + dt using the phase at t; the actual position ``ya`` is held over the step.
 The derivative outputs are those of the new state; the derivative of the coupling term in
-the acceleration is dropped because the policy does not know the actual velocity.
+the acceleration is dropped because the policy does not know the actual velocity. A dt
+longer than the plan's fastest mode allows is split into equal sub-steps (:func:`n_substeps`),
+so a coarse control rate still integrates the same plan.
 """
 
 from __future__ import annotations
@@ -48,11 +51,38 @@ N_ROWS = 12
 R_V, R_Y, R_RHO, R_S, R_F, R_DF, R_G, R_START, R_AMP, R_OY, R_OYD, R_OYDD = range(12)
 
 
+#: Largest step, as a multiple of 1 / (fastest rate of the plan), that the integrators take:
+#: a longer dt is split into equal sub-steps (RK4 is stable to 2.8 and Euler to 2 times that,
+#: both far from accurate there; 0.5 keeps every 1 kHz scenario at one step).
+MAX_RATE_STEP = 0.5
+
+
+def n_substeps(kind, P, dt, coupled):
+    """Sub-steps of one step of length dt: ceil(dt * rate / MAX_RATE_STEP), at least 1.
+
+    The rate bounds the stiffest linear mode of the plan. cp2001: the phase s at its onset,
+    a_s (1 + b), and a_v; dmp: the transformation system k a_z and the phase a_x; coupled, also
+    a_py (the plan's pull towards the held actual position)."""
+    if kind == 0:
+        rate = max(P[3] * (1.0 + P[5]), P[0])
+        if coupled:
+            rate = max(rate, P[6])
+    else:
+        rate = max(P[0] * P[1], P[3])
+        if coupled:
+            rate = max(rate, P[4])
+    x = dt * rate / MAX_RATE_STEP
+    if x <= 1.0:
+        return 1
+    return int(math.ceil(x))
+
+
 # --------------------------------------------------------------------------- numpy twins
 def basis_numpy(s: np.ndarray, W: np.ndarray, CH: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Normalised basis mixture f(s) = sum Psi_i w_i / sum Psi_i (eq. 5, 7) and df/ds, per DOF.
 
-    s: (n_dof,) phase; W: (n_dof, n_basis); CH: (2, n_basis). Returns two (n_dof,) arrays.
+    s: (n_dof,) phase; W: (n_dof, n_basis); CH: rows 0-1 of :func:`basis_table`. Returns two
+    (n_dof,) arrays.
     """
     d = s[:, None] - CH[0][None, :]
     a = CH[1][None, :] * d * d
@@ -108,6 +138,18 @@ def step_numpy(kind: int, S, W, CH, Q, P, dt: float, ya, coupled: int, method: i
     """Pure-numpy twin of :func:`step_numba`: advance S by dt in place (kind 0 cp2001, 1 dmp)."""
     if coupled and not np.all(np.isfinite(ya)):
         return 1
+    n_sub = n_substeps(kind, P, dt, coupled)
+    h = dt / n_sub
+    for m in range(n_sub):
+        if m > 0:
+            _outputs_numpy(kind, S, W, CH, Q, P, ya, coupled)
+        _substep_numpy(kind, S, W, CH, P, h, ya, coupled, method)
+    _outputs_numpy(kind, S, W, CH, Q, P, ya, coupled)
+    return 0
+
+
+def _substep_numpy(kind, S, W, CH, P, dt, ya, coupled, method) -> None:
+    """One integrator step of S by dt in place, from f at the current phase (row R_F)."""
     e = (ya - S[R_START] - S[R_Y]) if coupled else np.zeros_like(S[R_Y])
     if kind == 0:
         g = S[R_G]
@@ -147,8 +189,6 @@ def step_numpy(kind: int, S, W, CH, Q, P, dt: float, ya, coupled: int, method: i
             k4 = rhs(*[X[i] + dt * k3[i] for i in range(3)])
             new = [X[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(3)]
         S[R_V], S[R_Y], S[R_RHO] = new
-    _outputs_numpy(kind, S, W, CH, Q, P, ya, coupled)
-    return 0
 
 
 def rollout_numpy(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
@@ -282,10 +322,20 @@ def _exp_neg(a):
     return p * _i64_as_f64((np.int64(nf) + 1023) << 52)
 
 
+_n_substeps = njit(cache=True, error_model="numpy", inline="always")(n_substeps)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _basis_range(s, CH):
-    """(i0, i1, amin): the index range [i0, i1) of the basis terms at s that are not skipped
-    and the smallest exponent (see :func:`_fill_slot`)."""
+    """(i0, i1, amin): an index range [i0, i1) holding every basis term at s whose exponent
+    a_i = h_i (s - c_i)^2 is within SKIP_EXPONENT of the smallest, and that smallest exponent
+    amin (over all terms, as in :func:`basis_numpy`; see :func:`_fill_slot`).
+
+    Walk outwards from the centres that bracket s. All terms beyond the walk's current end
+    lie further from s and have h >= the running minimum of h from that end outwards
+    (CH rows 2 and 3), so ``hmin d^2`` bounds their exponents from below: once that bound
+    exceeds amin + SKIP_EXPONENT the rest is skipped. This holds for any widths and any s,
+    also outside the centres (a local search for amin can skip the whole range there)."""
     N = CH.shape[1]
     lo, hi = 0, N - 1
     while hi - lo > 1:
@@ -294,30 +344,42 @@ def _basis_range(s, CH):
             lo = mid
         else:
             hi = mid
-    amin = 1e300
-    for i in range(max(0, lo - 2), min(N, hi + 3)):
-        d = s - CH[0, i]
-        a = CH[1, i] * d * d
-        if a < amin:
-            amin = a
+    d = s - CH[0, lo]
+    amin = CH[1, lo] * d * d
+    d = s - CH[0, hi]
+    a = CH[1, hi] * d * d
+    if a < amin:
+        amin = a
     i0 = lo
     while i0 > 0:
         d = s - CH[0, i0 - 1]
-        if CH[1, i0 - 1] * d * d - amin > SKIP_EXPONENT:
+        dd = d * d
+        if CH[2, i0 - 1] * dd - amin > SKIP_EXPONENT:
             break
+        a = CH[1, i0 - 1] * dd
+        if a < amin:
+            amin = a
         i0 -= 1
     i1 = hi + 1
-    while i1 > i0 + 1:
-        d = s - CH[0, i1 - 1]
-        if CH[1, i1 - 1] * d * d - amin <= SKIP_EXPONENT:
-            break
-        i1 -= 1
     while i1 < N:
         d = s - CH[0, i1]
-        if CH[1, i1] * d * d - amin > SKIP_EXPONENT:
+        dd = d * d
+        if CH[3, i1] * dd - amin > SKIP_EXPONENT:
             break
+        a = CH[1, i1] * dd
+        if a < amin:
+            amin = a
         i1 += 1
     return i0, i1, amin
+
+
+def basis_table(centers: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """CH (4, N) for the kernels: centres (ascending), h = 1 / (2 sigma^2), and the running
+    minimum of h from the left end (row 2) and from the right end (row 3)."""
+    c = np.asarray(centers, dtype=float)
+    h = 0.5 / np.asarray(widths, dtype=float) ** 2
+    return np.ascontiguousarray(np.stack(
+        [c, h, np.minimum.accumulate(h), np.minimum.accumulate(h[::-1])[::-1]]))
 
 
 @njit(cache=True, error_model="numpy")
@@ -327,10 +389,9 @@ def _fill_slot(s, CH, Q, slot, with_df=True):
     ``with_df=False`` skips chi (the slot then serves f only: the RK4 stage slots 0-2, whose
     df is never used); phi is computed the same way either way.
 
-    Centres are sorted ascending, so the terms that matter form a contiguous run around the
-    nearest centre: find it by bisection and grow the run while the exponent stays within
-    SKIP_EXPONENT of the smallest one (the widths vary smoothly, so the exponent only grows
-    outwards)."""
+    Centres are sorted ascending, so the terms that matter lie in one index run around s:
+    find it by bisection and grow it while the skipped terms' exponents could still be
+    within SKIP_EXPONENT of the smallest one (:func:`_basis_range`)."""
     N = CH.shape[1]
     i0, i1, amin = _basis_range(s, CH)
     sp = 0.0
@@ -779,19 +840,29 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
         buf = np.empty(nt + nb)
         T = buf[:nt].reshape((_T_ROWS, nt // _T_ROWS))
         B = buf[nt:]
+    # a dt too long for the plan's fastest mode is split into equal sub-steps (one, h = dt,
+    # at every rate the shipped scenarios use)
+    n_sub = _n_substeps(kind, P, dt, coupled)
+    h = dt / n_sub
     # coupled as a literal in each branch: the inlined loops are compiled for that case
     # alone (as a run-time value it makes the DOF loops several times slower)
     if coupled:
-        if kind == 0:
-            _step_cp_all(S, W, CH, Q, P, dt, ya, 1, method, T, B)
-        else:
-            _step_dmp_all(S, W, CH, Q, P, dt, ya, 1, method, T, B)
+        for m in range(n_sub):
+            if m > 0:
+                _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
+            if kind == 0:
+                _step_cp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
+            else:
+                _step_dmp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
         _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
     else:
-        if kind == 0:
-            _step_cp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
-        else:
-            _step_dmp_all(S, W, CH, Q, P, dt, ya, 0, method, T, B)
+        for m in range(n_sub):
+            if m > 0:
+                _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
+            if kind == 0:
+                _step_cp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
+            else:
+                _step_dmp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
         _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
     return 0
 
@@ -801,13 +872,16 @@ def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
     """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start."""
     n = S.shape[1]
     ya = np.zeros(n)
+    n_sub = _n_substeps(kind, P, dt, 0)
+    h = dt / n_sub
     for j in range(n):
         _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
     for i in range(n_steps + 1):
         for j in range(n):
             if i > 0:
-                _step1(kind, S, W, CH, Q, P, dt, ya, 0, method, j)
-                _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
+                for _m in range(n_sub):
+                    _step1(kind, S, W, CH, Q, P, h, ya, 0, method, j)
+                    _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
             Y[i, j] = S[R_OY, j]
             YD[i, j] = S[R_OYD, j]
             YDD[i, j] = S[R_OYDD, j]

@@ -6,6 +6,7 @@ Every error is a :class:`~cpsim.errors.ScenarioError` whose message is one line:
 
 from __future__ import annotations
 
+import cmath
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -26,6 +27,24 @@ from cpsim.scenario.types import Perturbation, Scenario
 
 #: Physics step of the model [s]; the control period must be a whole multiple of it.
 PHYSICS_DT_S = 0.001
+
+
+def sampled_servo_radius(omega_n: float, zeta: float, period: float) -> float:
+    """Spectral radius of the servo's joint error e'' = -omega_n^2 e - 2 zeta omega_n e' with
+    the torque held over one control period (zero-order hold on a double integrator, which
+    the computed-torque servo makes of every joint). Above 1 the loop diverges however good
+    the plan: ``reach`` at 40 Hz (radius 1.56) saturates, at 50 Hz (exactly 1) it tracks."""
+    kp, kd, t = omega_n * omega_n, 2.0 * zeta * omega_n, period
+    a, b = 1.0 - 0.5 * kp * t * t, t - 0.5 * kd * t * t
+    c, d = -kp * t, 1.0 - kd * t
+    half_tr, det = 0.5 * (a + d), a * d - b * c
+    root = cmath.sqrt(half_tr * half_tr - det)
+    return max(abs(half_tr + root), abs(half_tr - root))
+
+
+#: Radius allowed above 1: the exact boundary (50 Hz at omega_n = 50, zeta = 1) runs, the
+#: joints' own damping making it stable.
+SERVO_RADIUS_TOL = 1e-9
 
 
 def format_value(value: Any) -> str:
@@ -277,6 +296,19 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
         raise chk.fail("run.control_hz", run["control_hz"], "a rate whose period is a whole "
                        f"multiple of the {PHYSICS_DT_S * 1e3:g} ms physics step "
                        "(1000, 500, 250, 200, 100 ... Hz)")
+    wn, zeta = tables["control"]["omega_n"], tables["control"]["zeta"]
+
+    def servo_stable(n_steps: int) -> bool:
+        return sampled_servo_radius(wn, zeta, n_steps * PHYSICS_DT_S) <= 1.0 + SERVO_RADIUS_TOL
+
+    if not servo_stable(n_sub):
+        n_max = 0
+        while servo_stable(n_max + 1):
+            n_max += 1
+        rates = (f">= {1.0 / (n_max * PHYSICS_DT_S):g} Hz" if n_max else "none")
+        raise chk.fail("run.control_hz", run["control_hz"], "a rate at which the servo is "
+                       f"stable when sampled: {rates} for control.omega_n = {wn:g} rad/s, "
+                       f"zeta = {zeta:g} (a lower omega_n allows lower rates)")
 
     # The policy's source and goal.
     base_dir = base_dir or Path.cwd()

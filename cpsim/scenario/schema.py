@@ -38,7 +38,9 @@ RUN = {
     "duration_s": Field("float", 3.0, "s", "Simulated time.", min=0.0, max=600.0,
                         exclusive_min=True),
     "control_hz": Field("float", 1000.0, "Hz", "Control rate; its period must be a whole "
-                        "multiple of the physics step (1 ms).", min=1.0, max=1000.0),
+                        "multiple of the physics step (1 ms), and the servo must be stable "
+                        "when sampled at it (>= 50 Hz at the default omega_n, zeta).",
+                        min=1.0, max=1000.0),
     "seed": Field("int", 0, doc="Seeds the one random generator of the run.", min=0),
 }
 
