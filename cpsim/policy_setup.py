@@ -83,7 +83,8 @@ def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, 
     pt = scenario.policy
     joints = pt["joints"]
     start = robot.home_q[[robot.joint_index(j) for j in joints]]
-    params = {"n_basis": pt["n_basis"], "method": pt["method"], "kind": pt["kind"]}
+    params = {"n_basis": pt["n_basis"], "method": pt["method"], "kind": pt["kind"],
+              "form": pt["form"]}
     if pt["source"] == "reach":
         table = dict(pt)
         if all(pt[k] is None for k in ("goal", "target", "target_xyz")):

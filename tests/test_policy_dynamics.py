@@ -47,8 +47,8 @@ def test_equilibrium_and_lyapunov(demo):
     assert np.abs(ro.yd[-1]).max() < 1e-9
     assert np.abs(ro.r[-1] - 1.0).max() < 1e-12
     assert np.abs(ro.s[-1]).max() < 1e-12
-    v = pol.state()  # online state untouched by rollout: still at zero
-    assert np.all(v == 0.0)
+    v = pol.state()  # online state untouched by rollout: still at its start
+    assert np.all(v[:3] == 0.0) and np.all(v[3] == pol.s0) and pol.s0 == 15.0 / 16.0
     b = pol._P[5]
     for j in range(pol.n_dof):
         g = pol.goal[j] - pol.start[j]
@@ -163,7 +163,7 @@ def test_integrator_convergence_order(demo, kind):
 
 
 def test_first_euler_step_uses_phase_at_t(demo):
-    pol = fit(*demo)
+    pol = fit(*demo, form="paper")  # s starts at 0
     pol.integrator = "euler"
     pol.reset()
     dt = 1e-3

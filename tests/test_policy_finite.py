@@ -40,7 +40,8 @@ def _compiled_basis(pol, s):
 
 
 def _policies(demo):
-    pols = {kind: fit(*demo, kind=kind) for kind in ("cp2001", "dmp")}
+    pols = {f"{kind} {form}": fit(*demo, kind=kind, form=form)
+            for kind in ("cp2001", "dmp") for form in ("smooth", "paper")}
     # strongly unequal widths (a factor 30 between neighbours) and weights of both signs
     rough = fit(*demo)
     rough.widths = rough.widths * np.where(np.arange(rough.n_basis) % 2, 0.1, 3.0)
@@ -63,8 +64,8 @@ def test_compiled_basis_equals_numpy_twin_and_is_finite_for_s_in_0_2(demo):
 
 def test_the_basis_past_the_last_centre_was_nan_and_is_now_the_numpy_value(demo):
     # the value of issue [I]: at s = 1.22 the local search of the smallest exponent skipped
-    # the whole range (NaN); numpy gives 0.25 for this demo's DOF 0
-    pol = fit(*demo)
+    # the whole range (NaN); numpy gives 0.25 for this demo's DOF 0 (the basis of then)
+    pol = fit(*demo, form="paper")
     (f, _), (fd, _) = _compiled_basis(pol, np.array([1.22]))
     f_np, _ = K.basis_numpy(np.array([1.22]), pol.weights_[:1], pol._CH)
     assert abs(f_np[0] - 0.2499) < 1e-3

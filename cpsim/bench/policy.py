@@ -1,7 +1,9 @@
 """Benchmark: the control policy (cpsim.policy) and two peers on the same demo.
 
 Demo: a 4-DOF, 2 s minimum-jerk reach sampled at 100 Hz, 25 basis functions, dt = 1 ms.
-Rows: reproduction error (RMS / range, worst DOF) per kind and method; microseconds per
+Rows: reproduction error (RMS / range, worst DOF) per kind and method, in the smooth form
+(default) and the paper's; planned over demo peak acceleration and the reproduction error on
+the 75 reaches of cpsim.reaching, both forms; microseconds per
 ``step`` for 4, 14 and 30 DOF, both kinds, both integrators, with and without coupling; fit
 time per method; first-call numba compile time (cold cache, in a subprocess) and the load
 time with a warm cache; the pure-numpy twin; movement_primitives and pydmps (error and step),
@@ -123,6 +125,42 @@ def _peer_pydmps(t, y, n_steps, repeats) -> tuple[float, float, str]:
     return err, us, "DMPs_discrete defaults, Euler"
 
 
+def _peak_acc_ratio(pol, t: np.ndarray, y_ref: np.ndarray) -> float:
+    """Worst-DOF peak |planned acceleration| over peak |acceleration| of y_ref (the demo)."""
+    ro = pol.rollout(dt=DT, duration=float(t[-1] - t[0]))
+    acc = np.gradient(np.gradient(y_ref, t, axis=0, edge_order=2), t, axis=0, edge_order=2)
+    return float((np.abs(ro.ydd).max(axis=0) / np.abs(acc).max(axis=0)).max())
+
+
+def _smoothness_rows(t: np.ndarray, y: np.ndarray) -> list[dict]:
+    """Planned over demo peak acceleration (target <= 2) and the 75 reaches' reproduction
+    error (RMS / range of the recording, worst DOF), both kinds, both forms."""
+    from cpsim.reaching.dataset import make_dataset
+
+    rows = []
+    trials = make_dataset(0, fk_stride=0).trials
+    for kind in ("cp2001", "dmp"):
+        for form in ("smooth", "paper"):
+            ratio = _peak_acc_ratio(fit(t, y, kind=kind, form=form), t, y)
+            rows.append(_row(f"plan acc / demo peak {kind} {form} min-jerk", ratio, "x", 2.0,
+                             note="worst DOF, the benchmark demo"))
+            ratios, errs = [], []
+            for tr in trials:
+                pol = fit(tr.t, tr.y, kind=kind, form=form)
+                ratios.append(_peak_acc_ratio(pol, tr.t, tr.y_true))
+                ro = pol.rollout(dt=DT, duration=float(tr.t[-1]))
+                errs.append(repro_error(tr.t, tr.y, _on_demo_times(tr.t, ro.t, ro.y)))
+            rows.append(_row(f"plan acc / demo peak {kind} {form} 75 reaches", max(ratios), "x",
+                             2.0, note="worst trial and DOF; demo = the movement before the "
+                             "recording's noise (cpsim.reaching, seed 0)"))
+            rows.append(_row(f"repro 75 reaches {kind} {form} mean", float(np.mean(errs)), "%",
+                             note="worst DOF per trial, mean over trials (RMS/range of the "
+                             "recording)"))
+            rows.append(_row(f"repro 75 reaches {kind} {form} max", float(np.max(errs)), "%",
+                             note="worst trial and DOF"))
+    return rows
+
+
 def run(quick: bool) -> list[dict]:
     """Measure and return benchmark rows (see cpsim.bench)."""
     repeats = 3 if quick else 9
@@ -143,6 +181,16 @@ def run(quick: bool) -> list[dict]:
                          repeats * 3) * 1e3
             rows.append(_row(f"fit {kind} {method}", ms, "ms", FIT_TARGET_MS,
                              note="201 samples, 4 DOF, 25 basis"))
+
+    # --- the paper's form beside the smooth one (default), on the same demo
+    for kind in ("cp2001", "dmp"):
+        for method in ("rls", "lwr", "lsq"):
+            ro = fit(t, y, kind=kind, method=method, form="paper").rollout(dt=DT)
+            rows.append(_row(f"repro {kind} {method} rk4 paper", repro_error(
+                t, y, _on_demo_times(t, ro.t, ro.y)), "%", ERR_TARGET[kind],
+                ratio_to=f"repro {kind} {method} rk4",
+                note="the seed's exact form (ratio: to the smooth form's row)"))
+    rows.extend(_smoothness_rows(t, y))
 
     # --- step
     for n in (4, 14, 30):

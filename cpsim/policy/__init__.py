@@ -7,11 +7,23 @@ imports numpy and numba only.
 
 Choices worth knowing (each measured or argued in the module named):
 
+- Two forms, ``form="smooth"`` (default) and ``"paper"`` (the seed's exact equations, used to
+  reproduce its figures; a policy file without ``form`` is the paper's). The paper's cp2001
+  phase s rises from 0 to ~0.92 in ~0.1 s (unscaled) and so sweeps every basis while v is
+  already nonzero: 4-9x the demo's peak acceleration at onset on a minimum-jerk demo, 330 rad/s^2
+  at the elbow on ``reach_human``. The smooth form starts s at b / (1 + b), the fixed point
+  of eq. (4) at rho = 0, so it only decays, with sigma = 0.7 x centre spacing. Both kinds
+  then take the demo's derivatives from local polynomial fits over about one basis spacing
+  (:mod:`.smoothing`): double differences of a 12-bit recording put spikes of 30x the
+  demo's acceleration into the dmp plan. Measured: plan / demo peak acceleration <= 2 on
+  minimum-jerk demos and on all 75 reaches of ``cpsim.reaching`` (bench rows
+  ``plan acc / demo peak ...``).
 - Phase in normalised form rho = r / g (cp2001): g = 0 stays defined; ``set_goal`` keeps rho
   and s, so timing continues where it was (:mod:`.cp2001`).
 - Fit time scale: s has decayed to the last centre c_1 = 0.2 when the demo settles within 1 %
   of its goal (``s_end``, ``reach_tol``); basis widths sigma = 0.5 x centre spacing
-  (cp2001), 0.2 (dmp, rls/lwr) or 1.0 (dmp, lsq), picked on the benchmark demo.
+  (cp2001, paper form; 0.7 smooth), 0.2 (dmp, rls/lwr) or 1.0 (dmp, lsq), picked on the
+  benchmark demo.
 - RLS: eq. (16) with the corrected denominator and the weighted gain Psi_i P u e (without
   Psi_i in the gain lambda = 1 would not equal LWR), in a cancellation-free form
   (:mod:`.learning`, :mod:`.kernels`).
@@ -52,7 +64,7 @@ def fit(t: Any, y: Any, *, n_basis: int = 25, method: str = "rls", kind: str = "
     "lwr" (batch locally weighted regression) or "lsq" (global least squares).
     Other ``params``: the kind's gains (cp2001: alpha_v, alpha_y, alpha_r, alpha_s, beta, b;
     dmp: alpha_z, beta_z, alpha_x), ``alpha_py``, ``alpha_pr``, ``time_scale``, ``ridge``,
-    ``width``, ``integrator``, ``backend`` ("numba" | "numpy").
+    ``width``, ``integrator``, ``backend`` ("numba" | "numpy"), ``form`` ("smooth" | "paper").
 
     Raises InputError for bad data (NaN/inf, non-increasing t, too few samples, wrong shapes),
     unknown names, and under cp2001 a DOF whose start equals its goal.

@@ -16,6 +16,10 @@ import numpy as np
 from cpsim.errors import InputError
 from cpsim.policy import kernels as K
 
+#: Forms of a policy: "smooth" (default) or "paper", the seed's exact equations. See
+#: :mod:`cpsim.policy` for what the smooth form changes and why.
+FORMS = ("smooth", "paper")
+
 #: The dtype the kernels take (identity-compared in the hot path of ``step``).
 _F64 = np.dtype(np.float64)
 
@@ -58,6 +62,13 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     return a.copy()
 
 
+def check_form(form: Any) -> str:
+    """form if it is one of FORMS, else InputError."""
+    if form not in FORMS:
+        raise InputError(f"form must be one of {', '.join(map(repr, FORMS))}; got {form!r}")
+    return form
+
+
 def positive(x: Any, name: str, allow_zero: bool = False) -> float:
     """x as a float > 0 (or >= 0), or InputError."""
     try:
@@ -98,8 +109,10 @@ class Policy(abc.ABC):
     integrator_: str = "rk4"
     backend: str = "numba"
     info: dict[str, Any] = field(default_factory=dict)
+    form: str = "smooth"
 
     def __post_init__(self) -> None:
+        check_form(self.form)
         W = np.ascontiguousarray(self.weights_, dtype=float)
         if W.ndim != 2:
             raise InputError(f"weights must have shape (n_dof, n_basis); got {W.shape}")
@@ -333,6 +346,7 @@ class Policy(abc.ABC):
             "alpha_pr": self.alpha_pr_,
             "gains": dict(self.gains),
             "integrator": self.integrator_,
+            "form": self.form,
             "extra": self._extra_to_dict(),
             "info": self.info,
         }

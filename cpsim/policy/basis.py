@@ -25,19 +25,35 @@ _TABLE_DT = 1e-3
 _TABLE_END = 25.0
 
 
+def cp2001_s0(phase: str, b: float) -> float:
+    """Initial s of a cp2001 phase: 0 in the paper's form, b / (1 + b) in the smooth one.
+
+    b / (1 + b) is the fixed point of eq. (4) at rho = 0, so there s' = 0 and s starts on its
+    decaying branch: the paper's s instead rises from 0 to ~0.92 in ~0.1 s (unscaled), sweeping
+    every basis while v is already nonzero, which spikes the planned acceleration at onset."""
+    if phase == "paper":
+        return 0.0
+    if phase == "smooth":
+        return b / (1.0 + b)
+    raise ValueError(f"unknown phase {phase!r}")
+
+
 @lru_cache(maxsize=8)
-def cp2001_phase_table(alpha_r: float, alpha_s: float, b: float) -> tuple[np.ndarray, ...]:
-    """Tabulated unscaled s(t) and s'(t) of eq. (4) (time scale 1): (t, s, ds), each (M,)."""
+def cp2001_phase_table(alpha_r: float, alpha_s: float, b: float,
+                       s0: float = 0.0) -> tuple[np.ndarray, ...]:
+    """Tabulated unscaled s(t) and s'(t) of eq. (4) (time scale 1) from s(0) = s0:
+    (t, s, ds), each (M,)."""
     n = int(round(_TABLE_END / _TABLE_DT))
     t = np.arange(n + 1) * _TABLE_DT
     s = np.zeros(n + 1)
+    s[0] = s0
 
     def rhs(tt: float, ss: float) -> float:
         q = np.exp(-alpha_r * tt)
         return alpha_s * (-ss + (1.0 - ss) * b * q * q)
 
     h = _TABLE_DT
-    x = 0.0
+    x = s0
     for i in range(n):
         tt = t[i]
         k1 = rhs(tt, x)
@@ -53,9 +69,10 @@ def cp2001_phase_table(alpha_r: float, alpha_s: float, b: float) -> tuple[np.nda
     return t, s, ds
 
 
-def cp2001_phase(tk: np.ndarray, alpha_r: float, alpha_s: float, b: float) -> np.ndarray:
+def cp2001_phase(tk: np.ndarray, alpha_r: float, alpha_s: float, b: float,
+                 s0: float = 0.0) -> np.ndarray:
     """Unperturbed s at scaled times tk = k t (cubic Hermite on the table). tk: (T,) -> (T,)."""
-    t, s, ds = cp2001_phase_table(alpha_r, alpha_s, b)
+    t, s, ds = cp2001_phase_table(alpha_r, alpha_s, b, s0)
     tk = np.clip(np.asarray(tk, dtype=float), 0.0, t[-1] - _TABLE_DT)
     i = np.minimum((tk / _TABLE_DT).astype(np.int64), len(t) - 2)
     u = (tk - t[i]) / _TABLE_DT
@@ -66,9 +83,10 @@ def cp2001_phase(tk: np.ndarray, alpha_r: float, alpha_s: float, b: float) -> np
     return h00 * s[i] + h10 * _TABLE_DT * ds[i] + h01 * s[i + 1] + h11 * _TABLE_DT * ds[i + 1]
 
 
-def cp2001_decay_time(value: float, alpha_r: float, alpha_s: float, b: float) -> float:
+def cp2001_decay_time(value: float, alpha_r: float, alpha_s: float, b: float,
+                      s0: float = 0.0) -> float:
     """Unscaled time at which s, past its peak, falls to ``value`` (clamped to the peak)."""
-    t, s, _ = cp2001_phase_table(alpha_r, alpha_s, b)
+    t, s, _ = cp2001_phase_table(alpha_r, alpha_s, b, s0)
     ip = int(np.argmax(s))
     if value >= s[ip]:
         return float(t[ip])
@@ -76,7 +94,7 @@ def cp2001_decay_time(value: float, alpha_r: float, alpha_s: float, b: float) ->
     # tail_s is decreasing: interpolate t against reversed s, then polish with Newton.
     tt = float(np.interp(value, tail_s[::-1], tail_t[::-1]))
     for _ in range(3):
-        sv = float(cp2001_phase(np.array([tt]), alpha_r, alpha_s, b)[0])
+        sv = float(cp2001_phase(np.array([tt]), alpha_r, alpha_s, b, s0)[0])
         q = np.exp(-alpha_r * tt)
         d = alpha_s * (-sv + (1 - sv) * b * q * q)
         tt -= (sv - value) / d
@@ -95,13 +113,13 @@ def _widths(c: np.ndarray, width: float) -> np.ndarray:
 
 def cp2001_basis(
     n_basis: int, alpha_r: float, alpha_s: float, b: float, c_first: float = 0.2,
-    c_last: float = 0.92, width: float = 1.0,
+    c_last: float = 0.92, width: float = 1.0, s0: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Centres (ascending, c_1 = c_first ... c_N = min(c_last, peak)) and widths sigma, (N,)."""
-    t_last = cp2001_decay_time(c_last, alpha_r, alpha_s, b)
-    t_first = cp2001_decay_time(c_first, alpha_r, alpha_s, b)
+    t_last = cp2001_decay_time(c_last, alpha_r, alpha_s, b, s0)
+    t_first = cp2001_decay_time(c_first, alpha_r, alpha_s, b, s0)
     times = np.linspace(t_first, t_last, n_basis)
-    c = cp2001_phase(times, alpha_r, alpha_s, b)
+    c = cp2001_phase(times, alpha_r, alpha_s, b, s0)
     c[0] = c_first
     return c, _widths(c, width)
 

@@ -21,7 +21,8 @@ import numpy as np
 from cpsim.errors import InputError
 from cpsim.policy import basis, learning
 from cpsim.policy import kernels as K
-from cpsim.policy.base import Policy
+from cpsim.policy.base import Policy, check_form
+from cpsim.policy.smoothing import demo_derivatives
 from cpsim.policy.validate import reach_time
 
 #: Paper constants (Fig. 1) [1/s except beta, b].
@@ -34,9 +35,17 @@ S_END = 0.2
 REACH_TOL = 0.01
 #: A DOF with |g - y0| <= DEGENERATE_RTOL * range + DEGENERATE_ATOL counts as returning to start.
 DEGENERATE_RTOL, DEGENERATE_ATOL = 1e-3, 1e-9
+#: sigma as a multiple of the centre spacing in the paper's form and in the smooth one (wider
+#: in the smooth one: its plan then stays within 2x the demo's peak acceleration on all 75
+#: reaches of cpsim.reaching, which 0.5 misses on 1 DOF of 300).
+WIDTH_FORM = {"paper": WIDTH, "smooth": 0.7}
+#: Smooth form: window (sigma) of the demo's velocity estimate, in centre time spacings, and
+#: the degree of its local fits (2: the strongest noise suppression; the velocity alone
+#: enters the fit).
+SMOOTH_SPACINGS, SMOOTH_DEGREE = 1.0, 2
 #: Keyword options of :func:`fit_cp2001` besides the gains (listed in error messages).
 _OPTIONS = {"lam", "ridge", "s_end", "reach_tol", "width", "c_first", "c_last", "alpha_py",
-            "alpha_pr", "time_scale", "backend", "integrator"}
+            "alpha_pr", "time_scale", "backend", "integrator", "form"}
 
 
 def critically_damped(t: np.ndarray, g: np.ndarray, omega: float) -> tuple[np.ndarray, ...]:
@@ -60,6 +69,14 @@ class CP2001Policy(Policy):
     GAINS: ClassVar[dict[str, float]] = GAINS
     _kind_code: ClassVar[int] = 0
 
+    @property
+    def s0(self) -> float:
+        """Initial s of every movement (0 in the paper's form, b / (1 + b) in the smooth one)."""
+        return basis.cp2001_s0(self.form, self.gains["b"])
+
+    def _init_phase(self, S: np.ndarray) -> None:
+        S[K.R_S] = self.s0
+
     def _pack(self) -> None:
         k, G = self.time_scale_, self.gains
         self._P[:] = [
@@ -71,7 +88,7 @@ class CP2001Policy(Policy):
         """Unperturbed (rho, s) at times t [s]: rho = 1 - exp(-a_r t), s from the phase table."""
         G, k = self.gains, self.time_scale_
         tk = k * np.asarray(t, dtype=float)
-        s = basis.cp2001_phase(tk, G["alpha_r"], G["alpha_s"], G["b"])
+        s = basis.cp2001_phase(tk, G["alpha_r"], G["alpha_s"], G["b"], self.s0)
         return 1.0 - np.exp(-G["alpha_r"] * tk), s
 
     def lyapunov(self, r_tilde: np.ndarray, s: np.ndarray, g: float) -> np.ndarray:
@@ -81,9 +98,9 @@ class CP2001Policy(Policy):
 
 
 def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAULT_RIDGE,
-               s_end=S_END, reach_tol=REACH_TOL, width=WIDTH, c_first=C_FIRST, c_last=C_LAST,
+               s_end=S_END, reach_tol=REACH_TOL, width=None, c_first=C_FIRST, c_last=C_LAST,
                alpha_py=10.0, alpha_pr=1000.0, time_scale=None, backend="numba",
-               integrator="rk4", **gains: Any) -> CP2001Policy:
+               integrator="rk4", form="smooth", **gains: Any) -> CP2001Policy:
     """Fit a cp2001 policy to a demo t (T,), y (T, n_dof); see :func:`cpsim.policy.fit`."""
     unknown = set(gains) - set(GAINS)
     if unknown:
@@ -92,6 +109,8 @@ def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAUL
             f"{sorted(set(GAINS) | _OPTIONS)}"
         )
     G = {**GAINS, **{k: float(v) for k, v in gains.items()}}
+    check_form(form)
+    s0 = basis.cp2001_s0(form, G["b"])
     y0, gl = y[0].copy(), y[-1].copy()
     yr = y - y0
     g = gl - y0
@@ -110,13 +129,22 @@ def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAUL
     tt = t - t[0]
     if time_scale is None:
         t_reach = reach_time(t, y, reach_tol)
-        time_scale = basis.cp2001_decay_time(s_end, G["alpha_r"], G["alpha_s"], G["b"]) / t_reach
+        time_scale = basis.cp2001_decay_time(s_end, G["alpha_r"], G["alpha_s"], G["b"],
+                                             s0) / t_reach
     k = float(time_scale)
-    c, sig = basis.cp2001_basis(n_basis, G["alpha_r"], G["alpha_s"], G["b"], c_first, c_last, width)
-    yd = np.gradient(yr, tt, axis=0, edge_order=2)
+    width = WIDTH_FORM[form] if width is None else width
+    c, sig = basis.cp2001_basis(n_basis, G["alpha_r"], G["alpha_s"], G["b"], c_first, c_last,
+                                width, s0)
+    if form == "smooth":
+        t_first = basis.cp2001_decay_time(c_first, G["alpha_r"], G["alpha_s"], G["b"], s0)
+        t_last = basis.cp2001_decay_time(c_last, G["alpha_r"], G["alpha_s"], G["b"], s0)
+        spacing = (t_first - t_last) / ((n_basis - 1) * k)
+        yr, yd, _ = demo_derivatives(tt, yr, SMOOTH_SPACINGS * spacing, SMOOTH_DEGREE)
+    else:
+        yd = np.gradient(yr, tt, axis=0, edge_order=2)
     vel = K.velocity_from_demo_numba if backend == "numba" else K.velocity_from_demo_numpy
     v = vel(np.ascontiguousarray(tt), np.ascontiguousarray(yr), g, k * G["alpha_v"], G["beta"])
-    s = basis.cp2001_phase(k * tt, G["alpha_r"], G["alpha_s"], G["b"])
+    s = basis.cp2001_phase(k * tt, G["alpha_r"], G["alpha_s"], G["b"], s0)
     psi = np.exp(-0.5 * (s[:, None] - c[None, :]) ** 2 / sig[None, :] ** 2)
     target = yd / (k * G["alpha_y"]) - v
     fixed = np.zeros(n_basis, dtype=bool)
@@ -126,4 +154,5 @@ def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAUL
         weights_=W, start=y0, goal=gl, centers=c, widths=sig, time_scale_=k,
         duration=float(tt[-1]), gains=G, alpha_py_=alpha_py, alpha_pr_=alpha_pr,
         integrator_=integrator, backend=backend, info={"method": method, "lam": lam},
+        form=form,
     )

@@ -21,18 +21,23 @@ import numpy as np
 from cpsim.errors import InputError
 from cpsim.policy import basis, learning
 from cpsim.policy import kernels as K
-from cpsim.policy.base import Policy
+from cpsim.policy.base import Policy, check_form
+from cpsim.policy.smoothing import demo_derivatives
 
 #: Transformation and canonical system constants (alpha_x: x = exp(-alpha_x) at the demo end).
 GAINS = {"alpha_z": 25.0, "beta_z": 6.25, "alpha_x": 4.0}
 #: sigma as a multiple of the centre spacing, per method: local models (rls, lwr) want little
 #: overlap, the global fit (lsq) a smooth one (measured on the benchmark demo).
 WIDTH = {"rls": 0.2, "lwr": 0.2, "lsq": 1.0}
+#: Smooth form: window (sigma) of the demo's derivative estimates, in centre time spacings,
+#: and the degree of its local fits (4: the acceleration, which enters the fit, is then exact
+#: on a minimum-jerk demo away from its ends).
+SMOOTH_SPACINGS, SMOOTH_DEGREE = 1.5, 4
 #: |g - y0| <= FIXED_RTOL * range + FIXED_ATOL: the amplitude is fixed (a DOF that returns).
 FIXED_RTOL, FIXED_ATOL = 1e-2, 1e-9
 #: Keyword options of :func:`fit_dmp` besides the gains (listed in error messages).
 _OPTIONS = {"lam", "ridge", "width", "alpha_py", "alpha_pr", "time_scale", "backend",
-            "integrator"}
+            "integrator", "form"}
 
 
 @dataclass(eq=False)
@@ -84,7 +89,7 @@ class DMPPolicy(Policy):
 
 def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_RIDGE,
             width=None, alpha_py=10.0, alpha_pr=1000.0, time_scale=None, backend="numba",
-            integrator="rk4", **gains: Any) -> DMPPolicy:
+            integrator="rk4", form="smooth", **gains: Any) -> DMPPolicy:
     """Fit a dmp policy to a validated demo t (T,), y (T, n_dof) (see :func:`cpsim.policy.fit`)."""
     unknown = set(gains) - set(GAINS)
     if unknown:
@@ -93,6 +98,7 @@ def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_R
             f"{sorted(set(GAINS) | _OPTIONS)}"
         )
     G = {**GAINS, **{k: float(v) for k, v in gains.items()}}
+    check_form(form)
     y0, gl = y[0].copy(), y[-1].copy()
     yr = y - y0
     g = gl - y0
@@ -104,8 +110,13 @@ def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_R
     amp = np.where(fixed_amp, np.where(rng > 0, rng, 1.0), g)
     width = WIDTH.get(method, 1.0) if width is None else width
     c, sig = basis.dmp_basis(n_basis, G["alpha_x"], width)
-    yd = np.gradient(yr, tt, axis=0, edge_order=2)
-    ydd = np.gradient(yd, tt, axis=0, edge_order=2)
+    if form == "smooth":
+        # centres equally spaced in unscaled time over [0, 1]
+        yr, yd, ydd = demo_derivatives(tt, yr, SMOOTH_SPACINGS / (k * (n_basis - 1)),
+                                        SMOOTH_DEGREE)
+    else:
+        yd = np.gradient(yr, tt, axis=0, edge_order=2)
+        ydd = np.gradient(yd, tt, axis=0, edge_order=2)
     x = np.exp(-k * G["alpha_x"] * tt)
     ftarget = (ydd / k**2 - G["alpha_z"] * (G["beta_z"] * (g - yr) - yd / k)) / amp
     psi = np.exp(-0.5 * (x[:, None] - c[None, :]) ** 2 / sig[None, :] ** 2)
@@ -116,5 +127,5 @@ def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_R
         weights_=W, start=y0, goal=gl, centers=c, widths=sig, time_scale_=k, duration=T_demo,
         gains=G, alpha_py_=alpha_py, alpha_pr_=alpha_pr, integrator_=integrator,
         backend=backend, info={"method": method, "lam": lam},
-        amplitude=amp, amplitude_fixed=fixed_amp,
+        amplitude=amp, amplitude_fixed=fixed_amp, form=form,
     )

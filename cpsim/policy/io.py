@@ -62,7 +62,8 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
     if not isinstance(gains, dict) or set(gains) != set(cls.GAINS):
         raise PolicyFileError(f"{where}: gains must have exactly the keys {sorted(cls.GAINS)}")
     extra = data.get("extra", {}) or {}
-    kw: dict[str, Any] = {}
+    # files written before the smooth form existed hold a policy of the paper's form
+    kw: dict[str, Any] = {"form": data.get("form", "paper")}
     if kind == "dmp":
         if "amplitude" not in extra or "amplitude_fixed" not in extra:
             raise PolicyFileError(

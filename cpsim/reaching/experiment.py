@@ -49,6 +49,8 @@ class Config:
     n_basis: int = 25
     method: str = "rls"
     kind: str = "cp2001"
+    #: the paper's equations (cpsim.policy's smooth form is for the testbed's scenarios)
+    form: str = "paper"
     sources_cm: tuple[tuple[float, float], ...] = SOURCES_CM
     source_rep: int = SOURCE_REP
     physical: bool = True
@@ -62,7 +64,7 @@ def _quiet(_: str) -> None:
 
 def fit_all(ds: Dataset, cfg: Config = Config()) -> list[Policy]:
     """One policy per trial of ``ds`` (same order)."""
-    return [fit(tr.t, tr.y, n_basis=cfg.n_basis, method=cfg.method, kind=cfg.kind)
+    return [fit(tr.t, tr.y, n_basis=cfg.n_basis, method=cfg.method, kind=cfg.kind, form=cfg.form)
             for tr in ds.trials]
 
 

@@ -32,10 +32,11 @@ FIG12_DURATION_S = 3.0
 
 
 def handset_policy() -> Policy:
-    """A 1-DOF cp2001 policy with the paper's constants (time scale 1) and hand-set weights."""
+    """A 1-DOF cp2001 policy with the paper's constants and form (time scale 1, s from 0) and
+    hand-set weights."""
     t = np.linspace(0.0, 2.0, 201)
     y = FIG1_G * (10 * (t / 2) ** 3 - 15 * (t / 2) ** 4 + 6 * (t / 2) ** 5)
-    pol = fit(t, y[:, None], time_scale=1.0)
+    pol = fit(t, y[:, None], time_scale=1.0, form="paper")
     i = np.arange(pol.n_basis)
     W = 6.0 * np.sin(np.pi * i / (pol.n_basis - 1)) * np.cos(2 * np.pi * i / (pol.n_basis - 1))
     W[0] = 0.0

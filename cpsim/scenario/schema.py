@@ -70,6 +70,10 @@ POLICY = {
     "kind": Field("str", "cp2001", doc="Policy kind.", choices=("cp2001", "dmp")),
     "n_basis": Field("int", 25, doc="Basis functions per DOF.", min=2, max=200),
     "method": Field("str", "rls", doc="Fitting method.", choices=("rls", "lwr", "lsq")),
+    "form": Field("str", "smooth", doc="Equations of a fitted policy: the smooth form (cp2001's "
+                  "phase starts on its decaying branch; derivatives of the demo from local fits) "
+                  "keeps the planned acceleration near the demo's; \"paper\" is the seed's "
+                  "exact form. A policy file carries its own.", choices=("smooth", "paper")),
     "time_scale": Field("float", 1.0, doc="Speed factor applied to the fitted policy.",
                         min=0.05, max=20.0),
 }
