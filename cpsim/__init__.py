@@ -12,6 +12,7 @@ from typing import Any
 from cpsim._version import __version__
 from cpsim.errors import (
     CpsimError,
+    FitWarning,
     InputError,
     ModelError,
     PolicyFileError,
@@ -40,7 +41,8 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "__version__",
-    "CpsimError", "InputError", "ModelError", "PolicyFileError", "RenderError", "ScenarioError",
+    "CpsimError", "FitWarning", "InputError", "ModelError", "PolicyFileError", "RenderError",
+    "ScenarioError",
     "Policy", "Rollout", "fit", "load_policy", "similarity", "classify", "min_jerk",
     *_LAZY,
 ]

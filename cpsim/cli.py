@@ -141,26 +141,26 @@ def _missing_golden() -> Any:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    import numpy as np
+    import warnings
 
     from cpsim.demo_io import read_demo
-    from cpsim.errors import InputError
+    from cpsim.errors import FitWarning, InputError
     from cpsim.policy import fit
 
     t, y, joints = read_demo(args.demo)
     try:
-        pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
+        with warnings.catch_warnings():  # reported below, with the joint names
+            warnings.simplefilter("ignore", FitWarning)
+            pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
     except InputError as e:
         raise InputError(f"{args.demo}: {e}") from None
-    ro = pol.rollout(dt=args.dt, duration=float(t[-1] - t[0]))
-    yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
-    rng = np.ptp(y, axis=0)
-    nrmse = np.sqrt(np.mean((yi - y) ** 2, axis=0)) / np.where(rng > 0, rng, 1.0)
     pol.save(args.out)
     names = joints or [f"dof{i}" for i in range(y.shape[1])]
     print(f"wrote {args.out}: {pol.kind}, {pol.n_dof} DOF x {pol.n_basis} basis ({args.method})")
-    for n, e in zip(names, nrmse, strict=True):
-        print(f"  {n}: reproduction error {e * 100:.3f} % of range")
+    for n, e in zip(names, pol.fit_error, strict=True):
+        print(f"  {n}: fit error (reproduction, RMS / range) {e * 100:.3f} %")
+    for msg in pol.fit_warnings(names):
+        print(f"cpsim: warning: {args.demo}: {msg}", file=sys.stderr)
     return 0
 
 
@@ -210,7 +210,6 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--n-basis", type=int, default=25)
     f.add_argument("--method", choices=("rls", "lwr", "lsq"), default="rls")
     f.add_argument("--kind", choices=("cp2001", "dmp"), default="cp2001")
-    f.add_argument("--dt", type=float, default=0.001, help="rollout step for the report [s]")
     f.set_defaults(func=cmd_fit)
 
     v = sub.add_parser("render", help="render the video of one run, or of runs side by side")

@@ -25,3 +25,8 @@ class ModelError(CpsimError):
 
 class RenderError(CpsimError):
     """Rendering is not possible (no GL backend, bad camera, bad resolution)."""
+
+
+class FitWarning(UserWarning):
+    """A fitted policy reproduces its demo poorly on some DOF (``Policy.fit_error`` above
+    ``cpsim.policy.FIT_WARN``): the message names the DOF and what to try instead."""

@@ -63,7 +63,7 @@ def test_fit_round_trip_reproduces_the_demo(tmp_path, capsys):
     write_demo_csv(demo, t, y, joints)
     pol_path = tmp_path / "policy.json"
     assert main(["fit", str(demo), "--out", str(pol_path)]) == 0
-    assert "reproduction error" in capsys.readouterr().out
+    assert "fit error (reproduction, RMS / range)" in capsys.readouterr().out
     pol = load_policy(pol_path)
     ro = pol.rollout(dt=0.001, duration=2.0)
     yi = np.column_stack([np.interp(t, ro.t, ro.y[:, i]) for i in range(4)])

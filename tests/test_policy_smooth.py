@@ -4,10 +4,12 @@ acceleration for both kinds; the paper's form is kept, with the values it had.""
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
 
+from cpsim.errors import FitWarning
 from cpsim.policy import fit, load_policy, min_jerk
 from cpsim.policy.demo import bench_demo
 
@@ -59,7 +61,9 @@ def test_all_75_reaches_plan_within_2x_the_demo_peak_acceleration(reaches, kind)
     assert len(reaches.trials) == 75
     worst = []
     for tr in reaches.trials:
-        pol = fit(tr.t, tr.y, kind=kind)
+        with warnings.catch_warnings():  # cp2001's out-and-back elbows warn (tested elsewhere)
+            warnings.simplefilter("ignore", FitWarning)
+            pol = fit(tr.t, tr.y, kind=kind)
         worst.append((plan_peak_acc(pol, tr.t) / np.abs(_acc(tr.t, tr.y_true)).max(axis=0)).max())
     assert max(worst) <= RATIO, (int(np.argmax(worst)), max(worst))
 

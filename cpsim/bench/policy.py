@@ -17,10 +17,12 @@ import os
 import subprocess
 import sys
 import tempfile
+import warnings
 
 import numpy as np
 
 from cpsim.bench.report import make_row, median_time_s
+from cpsim.errors import FitWarning
 from cpsim.policy import fit
 from cpsim.policy.demo import bench_demo
 
@@ -146,7 +148,9 @@ def _smoothness_rows(t: np.ndarray, y: np.ndarray) -> list[dict]:
                              note="worst DOF, the benchmark demo"))
             ratios, errs = [], []
             for tr in trials:
-                pol = fit(tr.t, tr.y, kind=kind, form=form)
+                with warnings.catch_warnings():  # cp2001's out-and-back elbows
+                    warnings.simplefilter("ignore", FitWarning)
+                    pol = fit(tr.t, tr.y, kind=kind, form=form)
                 ratios.append(_peak_acc_ratio(pol, tr.t, tr.y_true))
                 ro = pol.rollout(dt=DT, duration=float(tr.t[-1]))
                 errs.append(repro_error(tr.t, tr.y, _on_demo_times(tr.t, ro.t, ro.y)))

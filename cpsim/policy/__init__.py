@@ -39,7 +39,7 @@ from __future__ import annotations
 from typing import Any
 
 from cpsim.errors import InputError
-from cpsim.policy.base import Policy, Rollout
+from cpsim.policy.base import FIT_WARN, Policy, Rollout
 from cpsim.policy.cp2001 import CP2001Policy, fit_cp2001
 from cpsim.policy.demo import min_jerk
 from cpsim.policy.dmp import DMPPolicy, fit_dmp
@@ -66,6 +66,9 @@ def fit(t: Any, y: Any, *, n_basis: int = 25, method: str = "rls", kind: str = "
     dmp: alpha_z, beta_z, alpha_x), ``alpha_py``, ``alpha_pr``, ``time_scale``, ``ridge``,
     ``width``, ``integrator``, ``backend`` ("numba" | "numpy"), ``form`` ("smooth" | "paper").
 
+    The returned policy's ``fit_error`` (n_dof,) is its reproduction error of the demo, RMS over
+    range; a DOF above FIT_WARN (5 %) raises a :class:`cpsim.FitWarning` naming it.
+
     Raises InputError for bad data (NaN/inf, non-increasing t, too few samples, wrong shapes),
     unknown names, and under cp2001 a DOF whose start equals its goal.
     """
@@ -80,6 +83,7 @@ def fit(t: Any, y: Any, *, n_basis: int = 25, method: str = "rls", kind: str = "
 
 
 __all__ = [
-    "FORMAT_VERSION", "KINDS", "CP2001Policy", "DMPPolicy", "Policy", "Rollout", "classify",
+    "FIT_WARN", "FORMAT_VERSION", "KINDS", "CP2001Policy", "DMPPolicy", "Policy", "Rollout",
+    "classify",
     "fit", "load_policy", "min_jerk", "similarity",
 ]

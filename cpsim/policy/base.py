@@ -8,17 +8,23 @@ state buffer for online use (see :mod:`cpsim.policy.kernels`). Subclasses (``cp2
 from __future__ import annotations
 
 import abc
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
-from cpsim.errors import InputError
+from cpsim.errors import FitWarning, InputError
 from cpsim.policy import kernels as K
 
 #: Forms of a policy: "smooth" (default) or "paper", the seed's exact equations. See
 #: :mod:`cpsim.policy` for what the smooth form changes and why.
 FORMS = ("smooth", "paper")
+
+#: fit_error above this (RMS / range) raises a FitWarning.
+FIT_WARN = 0.05
+#: Longest step of the rollout that measures fit_error [s].
+FIT_ERROR_DT = 1e-2
 
 #: The dtype the kernels take (identity-compared in the hot path of ``step``).
 _F64 = np.dtype(np.float64)
@@ -110,9 +116,12 @@ class Policy(abc.ABC):
     backend: str = "numba"
     info: dict[str, Any] = field(default_factory=dict)
     form: str = "smooth"
+    fit_error_: Any = None
 
     def __post_init__(self) -> None:
         check_form(self.form)
+        if self.fit_error_ is not None:
+            self.fit_error_ = np.asarray(self.fit_error_, dtype=float).reshape(-1)
         W = np.ascontiguousarray(self.weights_, dtype=float)
         if W.ndim != 2:
             raise InputError(f"weights must have shape (n_dof, n_basis); got {W.shape}")
@@ -151,6 +160,49 @@ class Policy(abc.ABC):
         """Pre-bind the kernel and its array arguments: a step then costs one dispatch."""
         self._fn = K.step_numba if self.backend == "numba" else K.step_numpy
         self._args = (self._kind_code, self._S, self.weights_, self._CH, self._Q, self._P)
+
+    # ------------------------------------------------------------------ fit quality
+    @property
+    def fit_error(self) -> np.ndarray | None:
+        """(n_dof,) reproduction error of the demo at fit time: RMS over the demo's samples
+        of (rollout - demo), divided by the DOF's range (None for a policy not fitted here,
+        e.g. loaded from a file written before it existed)."""
+        return None if self.fit_error_ is None else self.fit_error_.copy()
+
+    def fit_warnings(self, names: Any = None) -> list[str]:
+        """One message per DOF whose fit_error exceeds FIT_WARN (names: optional DOF names)."""
+        if self.fit_error_ is None:
+            return []
+        out = []
+        for j, e in enumerate(self.fit_error_):
+            if not e <= FIT_WARN:  # NaN counts as bad too
+                dof = f"DOF {j}" + (f" ({names[j]})" if names is not None else "")
+                out.append(f"{self.kind} reproduces {dof} of its demo with an error of "
+                           f"{100 * e:.1f} % of its range (> {100 * FIT_WARN:g} %); "
+                           + self._fit_advice())
+        return out
+
+    def _fit_advice(self) -> str:
+        return "try a larger n_basis"
+
+    def fit_report(self, names: Any = None) -> dict[str, Any]:
+        """JSON-able {"fit_error": [per DOF] or None, "fit_warnings": [messages]}."""
+        fe = None if self.fit_error_ is None else [float(e) for e in self.fit_error_]
+        return {"fit_error": fe, "fit_warnings": self.fit_warnings(names)}
+
+    def _record_fit_error(self, t: np.ndarray, y: np.ndarray) -> None:
+        """Set fit_error from the demo t (T,), y (T, n_dof) and warn (FitWarning) per bad DOF."""
+        # at the demo's own mean sample spacing (at most FIT_ERROR_DT; sub-stepped where the
+        # plan needs it): a fraction of a 1 ms rollout's cost, the same error to < 1e-3
+        dt = min(FIT_ERROR_DT, float(t[-1] - t[0]) / (len(t) - 1))
+        ro = self.rollout(dt=dt, duration=float(t[-1] - t[0]))
+        tt = t - t[0]
+        yi = np.column_stack([np.interp(tt, ro.t, ro.y[:, j]) for j in range(self.n_dof)])
+        rng = np.ptp(y, axis=0)
+        rms = np.sqrt(np.mean((yi - y) ** 2, axis=0))
+        self.fit_error_ = np.where(rng > 0, rms / np.where(rng > 0, rng, 1.0), rms)
+        for msg in self.fit_warnings():
+            warnings.warn(msg, FitWarning, stacklevel=4)
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -347,6 +399,7 @@ class Policy(abc.ABC):
             "gains": dict(self.gains),
             "integrator": self.integrator_,
             "form": self.form,
+            "fit_error": None if self.fit_error_ is None else self.fit_error_.tolist(),
             "extra": self._extra_to_dict(),
             "info": self.info,
         }

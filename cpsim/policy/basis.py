@@ -83,6 +83,7 @@ def cp2001_phase(tk: np.ndarray, alpha_r: float, alpha_s: float, b: float,
     return h00 * s[i] + h10 * _TABLE_DT * ds[i] + h01 * s[i + 1] + h11 * _TABLE_DT * ds[i + 1]
 
 
+@lru_cache(maxsize=64)
 def cp2001_decay_time(value: float, alpha_r: float, alpha_s: float, b: float,
                       s0: float = 0.0) -> float:
     """Unscaled time at which s, past its peak, falls to ``value`` (clamped to the peak)."""

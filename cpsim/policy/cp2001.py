@@ -77,6 +77,10 @@ class CP2001Policy(Policy):
     def _init_phase(self, S: np.ndarray) -> None:
         S[K.R_S] = self.s0
 
+    def _fit_advice(self) -> str:
+        # p = w v cannot move a DOF whose net move is small against its range (footnote 1)
+        return 'kind = "dmp" represents such a DOF (e.g. one that moves out and back)'
+
     def _pack(self) -> None:
         k, G = self.time_scale_, self.gains
         self._P[:] = [
@@ -150,9 +154,11 @@ def fit_cp2001(t, y, *, n_basis=25, method="rls", lam=1.0, ridge=learning.DEFAUL
     fixed = np.zeros(n_basis, dtype=bool)
     fixed[0] = True  # w_1 = 0 so that alpha_inf = alpha_y (seed §3)
     W = learning.solve(method, psi, v, target, fixed, lam=lam, ridge=ridge, backend=backend)
-    return CP2001Policy(
+    pol = CP2001Policy(
         weights_=W, start=y0, goal=gl, centers=c, widths=sig, time_scale_=k,
         duration=float(tt[-1]), gains=G, alpha_py_=alpha_py, alpha_pr_=alpha_pr,
         integrator_=integrator, backend=backend, info={"method": method, "lam": lam},
         form=form,
     )
+    pol._record_fit_error(t, y)
+    return pol

@@ -123,9 +123,11 @@ def fit_dmp(t, y, *, n_basis=25, method="lsq", lam=1.0, ridge=learning.DEFAULT_R
     u = np.repeat(x[:, None], y.shape[1], axis=1)
     W = learning.solve(method, psi, u, ftarget, np.zeros(n_basis, bool), lam=lam, ridge=ridge,
                        backend=backend)
-    return DMPPolicy(
+    pol = DMPPolicy(
         weights_=W, start=y0, goal=gl, centers=c, widths=sig, time_scale_=k, duration=T_demo,
         gains=G, alpha_py_=alpha_py, alpha_pr_=alpha_pr, integrator_=integrator,
         backend=backend, info={"method": method, "lam": lam},
         amplitude=amp, amplitude_fixed=fixed_amp, form=form,
     )
+    pol._record_fit_error(t, y)
+    return pol

@@ -64,6 +64,8 @@ def policy_from_dict(data: Any, where: str = "<dict>") -> Any:
     extra = data.get("extra", {}) or {}
     # files written before the smooth form existed hold a policy of the paper's form
     kw: dict[str, Any] = {"form": data.get("form", "paper")}
+    if data.get("fit_error") is not None:
+        kw["fit_error_"] = arr("fit_error", (n,))
     if kind == "dmp":
         if "amplitude" not in extra or "amplitude_fixed" not in extra:
             raise PolicyFileError(

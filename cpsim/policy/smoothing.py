@@ -41,10 +41,14 @@ def local_poly(t: np.ndarray, y: np.ndarray, sigma: float,
         j = np.minimum(j, T - 1)
         d = (t[j] - t[i, None]) / sigma  # in units of sigma: a well-conditioned system
         w = np.where(valid, np.exp(-0.5 * d * d), 0.0)
-        mom = np.stack([(w * d**k).sum(axis=1) for k in range(2 * p - 1)], axis=1)
+        # weighted powers w d^k, k = 0 .. 2 degree, by repeated products (no pow)
+        pw = np.empty((2 * p - 1,) + d.shape)
+        pw[0] = w
+        for k in range(1, 2 * p - 1):
+            pw[k] = pw[k - 1] * d
+        mom = pw.sum(axis=2).T  # (B, 2p - 1)
         A = np.stack([mom[:, r:r + p] for r in range(p)], axis=1)  # (B, p, p)
-        wy = w[:, :, None] * y[j]  # (B, m, n)
-        rhs = np.stack([(wy * d[:, :, None] ** k).sum(axis=1) for k in range(p)], axis=1)
+        rhs = np.matmul(pw[:p].transpose(1, 0, 2), y[j])  # (B, p, n)
         coef = np.linalg.solve(A, rhs)  # (B, p, n), in powers of d / sigma
         out[0][i] = coef[:, 0]
         out[1][i] = coef[:, 1] / sigma

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from cpsim.errors import FitWarning
 from cpsim.policy import Policy, fit
 from cpsim.reaching.dataset import Dataset, Trial
 
@@ -64,8 +66,11 @@ def _quiet(_: str) -> None:
 
 def fit_all(ds: Dataset, cfg: Config = Config()) -> list[Policy]:
     """One policy per trial of ``ds`` (same order)."""
-    return [fit(tr.t, tr.y, n_basis=cfg.n_basis, method=cfg.method, kind=cfg.kind, form=cfg.form)
-            for tr in ds.trials]
+    # the experiment reports every fit's error itself (fit_errors); no FitWarning per trial
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FitWarning)
+        return [fit(tr.t, tr.y, n_basis=cfg.n_basis, method=cfg.method, kind=cfg.kind,
+                    form=cfg.form) for tr in ds.trials]
 
 
 def predict(pol: Policy, tr: Trial) -> np.ndarray:
