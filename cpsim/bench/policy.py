@@ -6,7 +6,8 @@ Rows: reproduction error (RMS / range, worst DOF) per kind and method, in the sm
 the 75 reaches of cpsim.reaching, both forms; microseconds per
 ``step`` for 4, 14 and 30 DOF, both kinds, both integrators, with and without coupling; fit
 time per method; first-call numba compile time (cold cache, in a subprocess) and the load
-time with a warm cache; the pure-numpy twin; movement_primitives and pydmps (error and step),
+time with a warm cache; the first ``cpsim run hold`` with a cold cache; the pure-numpy twin;
+movement_primitives and pydmps (error and step),
 each as a ratio to our row of the same run. Timings are medians over repeats.
 """
 
@@ -17,6 +18,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 import warnings
 
 import numpy as np
@@ -85,6 +87,19 @@ def _first_call_s(cache_dir: str) -> float:
     out = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET], env=env, check=True,
                          capture_output=True, text=True, timeout=600)
     return float(out.stdout.strip().splitlines()[-1])
+
+
+def _first_run_s(cache_dir: str) -> float:
+    """Wall time of ``cpsim run hold`` in a fresh interpreter with an empty numba cache [s]
+    (import, compile, the 4 s run and its outputs), as in a fresh checkout."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "cpsim.cli", "run", "hold", "--out", out],
+                       env=env, check=True, capture_output=True, text=True, timeout=900, cwd=out)
+        return time.perf_counter() - t0
 
 
 def _peer_movement_primitives(t, y, n_steps, repeats) -> tuple[float, float, str]:
@@ -226,6 +241,13 @@ def run(quick: bool) -> list[dict]:
                          note="same, cache=True files present"))
     except (subprocess.SubprocessError, OSError, ValueError) as exc:
         rows.append(_row("numba first call, cold cache", float("nan"), "s", note=f"failed: {exc}"))
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            rows.append(_row("first run, cold numba cache", _first_run_s(d), "s", 8.0,
+                             note="cpsim run hold in a fresh interpreter, empty numba cache "
+                             "(a fresh checkout), compile included"))
+    except (subprocess.SubprocessError, OSError) as exc:
+        rows.append(_row("first run, cold numba cache", float("nan"), "s", note=f"failed: {exc}"))
 
     # --- peers
     for label, fn, ours_err, ours_step in (

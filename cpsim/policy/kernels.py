@@ -421,34 +421,6 @@ def _fill_slot(s, CH, Q, slot, with_df=True):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _basis1(s, W, j, CH, Q, slot):
-    """f(s) and df/ds for DOF j; the basis terms are cached per slot, keyed by s, so DOFs that
-    share a phase (always, without coupling) pay for the exponentials once."""
-    if Q[slot, 0] != s:
-        _fill_slot(s, CH, Q, slot)
-    N = CH.shape[1]
-    f = 0.0
-    dfa = 0.0
-    for i in range(int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])):
-        w = W[j, i]
-        f += Q[slot, 1 + i] * w
-        dfa += Q[slot, 1 + N + i] * w
-    return f, dfa - f * Q[slot, 1 + 2 * N]
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _basis1_f(s, W, j, CH, Q, slot):
-    """f(s) only, for DOF j, from a slot filled without df (the RK4 stage slots 0-2)."""
-    if Q[slot, 0] != s:
-        _fill_slot(s, CH, Q, slot, False)
-    N = CH.shape[1]
-    f = 0.0
-    for i in range(int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])):
-        f += Q[slot, 1 + i] * W[j, i]
-    return f
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _cp_rhs1(v, y, rho, s, f, g, e, P):
     dv = P[0] * (P[4] * (g - y) - v)
     dy = P[1] * (f + 1.0) * v + P[6] * e
@@ -464,75 +436,6 @@ def _dmp_rhs1(z, y, x, f, g, amp, e, P):
     dy = P[0] * z + P[4] * e
     dx = -P[3] * x / (1.0 + P[5] * e * e)
     return dz, dy, dx
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _step1(kind, S, W, CH, Q, P, dt, ya, coupled, method, j):
-    g = S[R_G, j]
-    st = S[R_START, j]
-    if kind == 0:
-        v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
-        e = (ya[j] - st - y) if coupled else 0.0
-        k1v, k1y, k1r, k1s = _cp_rhs1(v, y, rho, s, S[R_F, j], g, e, P)
-        if method == EULER:
-            v += dt * k1v
-            y += dt * k1y
-            rho += dt * k1r
-            s += dt * k1s
-        else:
-            h = 0.5 * dt
-            y2 = y + h * k1y
-            s2 = s + h * k1s
-            f2 = _basis1_f(s2, W, j, CH, Q, 0)
-            e = (ya[j] - st - y2) if coupled else 0.0
-            k2v, k2y, k2r, k2s = _cp_rhs1(v + h * k1v, y2, rho + h * k1r, s2, f2, g, e, P)
-            y3 = y + h * k2y
-            s3 = s + h * k2s
-            f3 = _basis1_f(s3, W, j, CH, Q, 1)
-            e = (ya[j] - st - y3) if coupled else 0.0
-            k3v, k3y, k3r, k3s = _cp_rhs1(v + h * k2v, y3, rho + h * k2r, s3, f3, g, e, P)
-            y4 = y + dt * k3y
-            s4 = s + dt * k3s
-            f4 = _basis1_f(s4, W, j, CH, Q, 2)
-            e = (ya[j] - st - y4) if coupled else 0.0
-            k4v, k4y, k4r, k4s = _cp_rhs1(v + dt * k3v, y4, rho + dt * k3r, s4, f4, g, e, P)
-            c = dt / 6.0
-            v += c * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-            y += c * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
-            rho += c * (k1r + 2.0 * k2r + 2.0 * k3r + k4r)
-            s += c * (k1s + 2.0 * k2s + 2.0 * k3s + k4s)
-        S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j] = v, y, rho, s
-    else:
-        amp = S[R_AMP, j]
-        z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
-        e = (ya[j] - st - y) if coupled else 0.0
-        k1z, k1y, k1x = _dmp_rhs1(z, y, x, S[R_F, j], g, amp, e, P)
-        if method == EULER:
-            z += dt * k1z
-            y += dt * k1y
-            x += dt * k1x
-        else:
-            h = 0.5 * dt
-            y2 = y + h * k1y
-            x2 = x + h * k1x
-            f2 = _basis1_f(x2, W, j, CH, Q, 0)
-            e = (ya[j] - st - y2) if coupled else 0.0
-            k2z, k2y, k2x = _dmp_rhs1(z + h * k1z, y2, x2, f2, g, amp, e, P)
-            y3 = y + h * k2y
-            x3 = x + h * k2x
-            f3 = _basis1_f(x3, W, j, CH, Q, 1)
-            e = (ya[j] - st - y3) if coupled else 0.0
-            k3z, k3y, k3x = _dmp_rhs1(z + h * k2z, y3, x3, f3, g, amp, e, P)
-            y4 = y + dt * k3y
-            x4 = x + dt * k3x
-            f4 = _basis1_f(x4, W, j, CH, Q, 2)
-            e = (ya[j] - st - y4) if coupled else 0.0
-            k4z, k4y, k4x = _dmp_rhs1(z + dt * k3z, y4, x4, f4, g, amp, e, P)
-            c = dt / 6.0
-            z += c * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
-            y += c * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
-            x += c * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-        S[R_V, j], S[R_Y, j], S[R_RHO, j] = z, y, x
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -557,13 +460,6 @@ def _outputs_tail(kind, S, P, ya, coupled, j, f, df):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _outputs1(kind, S, W, CH, Q, P, ya, coupled, j):
-    s = S[R_S, j] if kind == 0 else S[R_RHO, j]
-    f, df = _basis1(s, W, j, CH, Q, 3)
-    _outputs_tail(kind, S, P, ya, coupled, j, f, df)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _all_equal(x):
     """True when every entry of x equals x[0] (the DOFs share a phase: always, uncoupled)."""
     v = x[0]
@@ -577,7 +473,7 @@ def _all_equal(x):
 def _basis_dofs(ph, W, CH, B, with_df, F, DF):
     """f (and df if with_df) at its own phase ph[j] for every DOF j, into F (and DF).
 
-    The terms are those of :func:`_fill_slot` and :func:`_basis1` (same range, same sums in
+    The terms are those of :func:`_fill_slot` (same range, same sums in
     the same order), but the exponentials of all DOFs go through one long loop of
     :func:`_exp_neg`, which vectorises. B: scratch of at least n (N + 2) floats (allocated here
     if shorter): the exponents, then each DOF's range."""
@@ -643,7 +539,7 @@ def _basis_f_all(ph, W, CH, Q, slot, B, out):
         N = CH.shape[1]
         i0, i1 = int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])
         # basis-outer, DOF-inner: the DOFs' sums are independent (each in the order of
-        # _basis1_f, i ascending from 0.0)
+        # the slot's DOF loop, i ascending from 0.0)
         for j in range(n):
             out[j] = 0.0
         for i in range(i0, i1):
@@ -662,7 +558,7 @@ _T_K, _T_ACC, _T_PH, _T_F, _T_ROWS = 0, 4, 8, 9, 10
 @njit(cache=True, error_model="numpy", inline="always")
 def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
-    same order per DOF, as :func:`_step1`). T: (_T_ROWS, n) scratch (RK4); B: see
+    same order per DOF, in every stepping path). T: (_T_ROWS, n) scratch (RK4); B: see
     :func:`_basis_dofs`."""
     n = S.shape[1]
     if method == EULER:
@@ -775,7 +671,7 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
 @njit(cache=True, error_model="numpy", inline="always")
 def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
     """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the DOFs'
-    sums then run basis-outer, DOF-inner (each in the order of :func:`_basis1`, so the values
+    sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so the values
     are the same); distinct phases go through :func:`_basis_dofs`."""
     n = S.shape[1]
     if n == 0:
@@ -846,42 +742,38 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     h = dt / n_sub
     # coupled as a literal in each branch: the inlined loops are compiled for that case
     # alone (as a run-time value it makes the DOF loops several times slower)
+    # (one inlined copy of each stepper and of _outputs_all per branch: the outputs after
+    # every sub-step give the next one its f at the current phase, and the last the result)
     if coupled:
-        for m in range(n_sub):
-            if m > 0:
-                _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
+        for _m in range(n_sub):
             if kind == 0:
                 _step_cp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
             else:
                 _step_dmp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
-        _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
+            _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
     else:
-        for m in range(n_sub):
-            if m > 0:
-                _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
+        for _m in range(n_sub):
             if kind == 0:
                 _step_cp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
             else:
                 _step_dmp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
-        _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
+            _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
     return 0
 
 
 @njit(cache=True, error_model="numpy")
 def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
-    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start."""
+    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
+
+    Steps with :func:`step_numba` itself (the same values as online steps, and no second
+    compiled stepper: a first run compiles one)."""
     n = S.shape[1]
     ya = np.zeros(n)
-    n_sub = _n_substeps(kind, P, dt, 0)
-    h = dt / n_sub
-    for j in range(n):
-        _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
+    outputs_numba(kind, S, W, CH, Q, P, ya, 0)
     for i in range(n_steps + 1):
+        if i > 0:
+            step_numba(kind, S, W, CH, Q, P, dt, ya, 0, method)
         for j in range(n):
-            if i > 0:
-                for _m in range(n_sub):
-                    _step1(kind, S, W, CH, Q, P, h, ya, 0, method, j)
-                    _outputs1(kind, S, W, CH, Q, P, ya, 0, j)
             Y[i, j] = S[R_OY, j]
             YD[i, j] = S[R_OYD, j]
             YDD[i, j] = S[R_OYDD, j]
