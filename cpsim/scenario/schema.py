@@ -19,7 +19,9 @@ RUN = {
     "duration_s": Field("float", 3.0, "s", "Simulated time.", min=0.0, max=MAX_DURATION_S,
                         exclusive_min=True),
     "control_hz": Field("float", 1000.0, "Hz", "Control rate; its period must be a whole "
-                        "multiple of the physics step (1 ms).", min=1.0, max=1000.0),
+                        "multiple of the physics step (1 ms), and the servo must be stable "
+                        "when sampled at it (>= 50 Hz at the default omega_n, zeta).",
+                        min=1.0, max=1000.0),
     "seed": Field("int", 0, doc="Seeds the one random generator of the run.", min=0),
 }
 
@@ -49,6 +51,10 @@ POLICY = {
     "kind": Field("str", "cp2001", doc="Policy kind.", choices=("cp2001", "dmp")),
     "n_basis": Field("int", 25, doc="Basis functions per DOF.", min=2, max=MAX_BASIS),
     "method": Field("str", "rls", doc="Fitting method.", choices=("rls", "lwr", "lsq")),
+    "form": Field("str", "smooth", doc="Equations of a fitted policy: the smooth form (cp2001's "
+                  "phase starts on its decaying branch; derivatives of the demo from local fits) "
+                  "keeps the planned acceleration near the demo's; \"paper\" is the seed's "
+                  "exact form. A policy file carries its own.", choices=("smooth", "paper")),
     "time_scale": Field("float", 1.0, doc="Speed factor applied to the fitted policy.",
                         min=0.05, max=20.0),
 }
