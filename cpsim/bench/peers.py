@@ -12,12 +12,14 @@ by each peer. Timings are medians over repeats.
 from __future__ import annotations
 
 import functools
+import warnings
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from cpsim.bench.report import make_row, median_time_s
+from cpsim.errors import FitWarning
 from cpsim.policy import fit
 from cpsim.policy.demo import bench_demo, min_jerk
 
@@ -124,9 +126,11 @@ def run(quick: bool) -> list[dict[str, Any]]:
         ]
 
     demos, source = reaches_75()
-    for tt, yy in demos[:2]:
-        fit(tt, yy)  # warm the kernels
-    s = median_time_s(lambda: [fit(tt, yy) for tt, yy in demos], 1 if quick else 5)
+    with warnings.catch_warnings():  # cp2001's out-and-back elbows warn (FitWarning)
+        warnings.simplefilter("ignore", FitWarning)
+        for tt, yy in demos[:2]:
+            fit(tt, yy)  # warm the kernels
+        s = median_time_s(lambda: [fit(tt, yy) for tt, yy in demos], 1 if quick else 5)
     rows.append(_row("cpsim fit all 75 reaches", s, "s", FIT75_TARGET_S,
                      note=f"cp2001, rls, 25 basis, 4 DOF; {source}"))
     for label in PEERS:
