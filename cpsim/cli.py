@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -43,6 +42,8 @@ def _print_summary(metrics: dict[str, Any]) -> None:
           f"{f(metrics['effort_nm2s'], '.1f')} N^2 m^2 s")
     if metrics["diverged"]:
         print(f"  DIVERGED at {metrics['diverged_at_s']:.3f} s: {metrics['diverged_cause']}")
+    for msg in metrics.get("fit_warnings") or ():
+        print(f"cpsim: warning: {msg}", file=sys.stderr)
     if "ball_found" in metrics:
         _print_vision_summary(metrics)
 
@@ -175,20 +176,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
     from cpsim.demo_io import read_demo
     from cpsim.errors import FitWarning, InputError
-    from cpsim.limits import MAX_BASIS, MAX_SAMPLES, check_count
+    from cpsim.limits import MAX_BASIS, check_count
     from cpsim.outputs import atomic_file, check_out_file
     from cpsim.policy import fit
 
     check_count("--n-basis", args.n_basis, MAX_BASIS, "the scenario maximum of policy.n_basis")
-    if not (math.isfinite(args.dt) and args.dt > 0):
-        raise InputError(f"--dt {args.dt:g}: allowed: a step > 0 s")
     check_out_file(args.out)
-    t, y, joints = read_demo(args.demo)
-    duration = float(t[-1] - t[0]) if len(t) else 0.0
-    # The report's rollout: refuse an absurd number of steps before allocating them.
-    if math.isfinite(duration):  # (a NaN time is the fit's to report)
-        check_count(f"{args.demo}: --dt {args.dt:g} over the demo's {duration:g} s: steps",
-                    duration / args.dt, MAX_SAMPLES, "raise --dt, or shorten the demo")
+    t, y, joints = read_demo(args.demo)  # at most MAX_SAMPLES samples, at most 600 s long
     try:
         with warnings.catch_warnings():  # reported below, with the joint names
             warnings.simplefilter("ignore", FitWarning)

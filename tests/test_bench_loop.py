@@ -59,6 +59,18 @@ def test_fused_kernels_give_the_reference_log_bit_for_bit(name, duration):
     np.testing.assert_array_equal(sim_f.last_fed, sim_r.last_fed)
 
 
+#: A reach towards 2000 rad on the shoulder, uncoupled: the plan passes 1000 rad at 1 s.
+FAR_GOAL = """
+[run]
+duration_s = 2.0
+[policy]
+source = "reach"
+goal = [2000.0, -0.2, 0.15, 1.5]
+[coupling]
+enabled = false
+"""
+
+
 @pytest.mark.parametrize("name, over, cause", [
     # MuJoCo resets the state after a bad acceleration: its warning ends the run.
     ("push", {"perturbation.0.force_n": [0, 1e12, 0]}, "MuJoCo warning: Nan, Inf or huge value "
@@ -66,17 +78,17 @@ def test_fused_kernels_give_the_reference_log_bit_for_bit(name, duration):
     # A push the strong servo cannot stop: the arm flies off faster than 1000 rad/s.
     ("push", {"perturbation.0.force_n": [0, 0, 1e6], "model.torque_scale": 10.0},
      "joint angle or speed not finite or beyond 1000"),
-    # h * alpha_py = 10, far outside RK4's stability region: the plan blows up at once.
-    ("reach", {"coupling.alpha_py": 1e4}, "plan not finite or beyond 1000 rad (coupling"),
-    # h * alpha_py = 3: just outside; the plan grows huge but stays finite for a while.
-    ("reach", {"coupling.alpha_py": 3000.0}, "plan not finite or beyond 1000 rad"),
+    (FAR_GOAL, {}, "plan not finite or beyond 1000 rad"),
 ])
-def test_fused_kernels_stop_at_the_same_tick_on_divergence(name, over, cause):
+def test_fused_kernels_stop_at_the_same_tick_on_divergence(tmp_path, name, over, cause):
+    if name == FAR_GOAL:
+        (tmp_path / "far.toml").write_text(FAR_GOAL)
+        name = tmp_path / "far.toml"
     sc = load_scenario(name, {"run.duration_s": 2.0, **over})
     (fast, _), (ref, _) = _both(sc)
     assert fast.meta["diverged"] and ref.meta["diverged"]
     assert fast.meta["diverged_cause"].startswith(cause)
-    assert fast.meta["diverged_at_s"] < 1.0
+    assert fast.meta["diverged_at_s"] <= 1.0
     _assert_same_log(fast, ref)
     # The run stops at the bad tick: nothing after it is logged as if it were healthy.
     assert fast.log["t"][-1] == pytest.approx(fast.meta["diverged_at_s"])

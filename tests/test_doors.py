@@ -104,7 +104,8 @@ def test_a_policy_json_with_too_many_basis_functions_is_refused(tmp_path):
     data = {"format_version": 1, **pol.to_dict(), "n_basis": 100_000}
     f = tmp_path / "p.json"
     f.write_text(json.dumps(data))
-    with pytest.raises(PolicyFileError, match=f"allowed: at most {limits.MAX_DOF} DOF and {limits.MAX_BASIS}"):
+    allowed = f"allowed: at most {limits.MAX_DOF} DOF and {limits.MAX_BASIS}"
+    with pytest.raises(PolicyFileError, match=allowed):
         load_policy(f)
 
 
@@ -206,14 +207,12 @@ def test_a_demo_npz_with_foreign_arrays_is_refused(tmp_path, capsys):
 
 def test_fit_refuses_absurd_sizes_before_allocating(tmp_path, demo, capsys):
     out = tmp_path / "p.json"
-    refused(capsys, ["fit", demo, "--out", out, "--dt", "1e-9"], "steps: 1e+09",
-            f"at most {limits.MAX_SAMPLES}")
+    # (`fit --dt` is gone: the fit error is measured on the demo's own samples at fit time, so
+    # no rollout step can ask for 10^9 samples any more.)
     coarse = tmp_path / "coarse.csv"
     coarse.write_text("t,R_SFE\n" + "".join(f"{k * 1e6},{0.1 * k}\n" for k in range(20)))
     refused(capsys, ["fit", coarse, "--out", out], "the demo lasts 1.9e+07 s; allowed: at most "
             "600 s (the longest run)")
-    # Long but legitimate demos are refused only when --dt asks for too many rollout steps.
-    refused(capsys, ["fit", demo, "--out", out, "--dt", "1e-7"], "steps: 1e+07")
     refused(capsys, ["fit", demo, "--out", out, "--n-basis", "100000"],
             "--n-basis: 100000; allowed: at most 200 (the scenario maximum of policy.n_basis)")
     assert not out.exists()

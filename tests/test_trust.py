@@ -82,15 +82,28 @@ def _no_nan(name):
     raise AssertionError(f"metrics.json holds {name}: not strict JSON")
 
 
-def test_an_unstable_coupling_gain_is_a_diverged_run_with_strict_json(tmp_path, capsys):
-    out = tmp_path / "reach"
-    rc = main(["run", "reach", "--out", str(out), "--set", "run.duration_s=1",
-               "--set", "coupling.alpha_py=1e4"])
+def test_a_plan_that_runs_away_is_a_diverged_run_with_strict_json(tmp_path):
+    (tmp_path / "far.toml").write_text('[run]\nduration_s = 2.0\n[policy]\nsource = "reach"\n'
+                                       'goal = [2000.0, -0.2, 0.15, 1.5]\n')
+    out = tmp_path / "far"
+    rc = main(["run", str(tmp_path / "far.toml"), "--no-coupling", "--out", str(out)])
     assert rc == 1
     m = json.loads((out / "metrics.json").read_text(), parse_constant=_no_nan)
-    assert m["diverged"] and m["diverged_at_s"] < 0.01
-    assert m["diverged_cause"].startswith("plan not finite or beyond 1000 rad")
-    assert "coupling.alpha_py / run.control_hz = 10" in m["diverged_cause"]
+    assert m["diverged"] and m["diverged_at_s"] == pytest.approx(1.0, abs=0.05)
+    assert m["diverged_cause"] == "plan not finite or beyond 1000 rad"
+
+
+def test_a_stiff_coupling_gain_is_integrated_stably_and_reported_as_failing(tmp_path):
+    # alpha_py = 1e4 at 1 kHz (h alpha = 10) once gave NaN plans reported as healthy; the policy
+    # now sub-steps it. The plan then locks to the arm, which never leaves home: the run is not
+    # diverged, but it does not reach its goal, and says so.
+    out = tmp_path / "stiff"
+    rc = main(["run", "reach", "--out", str(out), "--set", "run.duration_s=1",
+               "--set", "coupling.alpha_py=1e4"])
+    assert rc == 0
+    m = json.loads((out / "metrics.json").read_text(), parse_constant=_no_nan)
+    assert not m["diverged"] and m["goal_reached"] is False
+    assert m["goal_error_rad"] > 1.0 and m["deviation_max_rad"] > 0.5
 
 
 def test_a_healthy_run_draws_no_warning():

@@ -341,13 +341,13 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     wn, zeta = tables["control"]["omega_n"], tables["control"]["zeta"]
 
     def servo_stable(n_steps: int) -> bool:
-        return sampled_servo_radius(wn, zeta, n_steps * PHYSICS_DT_S) <= 1.0 + SERVO_RADIUS_TOL
+        return sampled_servo_radius(wn, zeta, n_steps * step) <= 1.0 + SERVO_RADIUS_TOL
 
     if not servo_stable(n_sub):
         n_max = 0
         while servo_stable(n_max + 1):
             n_max += 1
-        rates = (f">= {1.0 / (n_max * PHYSICS_DT_S):g} Hz" if n_max else "none")
+        rates = (f">= {1.0 / (n_max * step):g} Hz" if n_max else "none")
         raise chk.fail("run.control_hz", run["control_hz"], "a rate at which the servo is "
                        f"stable when sampled: {rates} for control.omega_n = {wn:g} rad/s, "
                        f"zeta = {zeta:g} (a lower omega_n allows lower rates)")

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator
 
 import mujoco
@@ -25,7 +26,7 @@ import pinocchio as pin
 from cpsim import constants
 from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
-from cpsim.errors import InputError
+from cpsim.errors import FitWarning, InputError
 from cpsim.kinds import Kind, SensorFault, make
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
@@ -61,9 +62,6 @@ CAUSES = {
     BAD_TORQUE: "inverse-dynamics torque not finite",
     MJ_WARNING: "MuJoCo warning",
 }
-#: Largest h * alpha_py of the coupling term (14) for which RK4 / Euler are stable: the real
-#: axis of their stability regions (|1 - z + z^2/2 - z^3/6 + z^4/24| <= 1 up to z = 2.785).
-COUPLING_STABLE_H_ALPHA = {"rk4": 2.785, "euler": 2.0}
 #: Spacing of the hand-path samples [s] (hand_xyz, nominal_hand_xyz): 200 Hz is dense enough
 #: that the path between samples is straight to well under a millimetre at reaching speeds.
 HAND_SAMPLE_S = 0.005
@@ -103,7 +101,11 @@ class Simulation:
         self.driven = list(scenario.policy["joints"])
         self.driven_idx = np.array([self.robot.joint_index(j) for j in self.driven])
         self.posture = self.robot.home_q.copy()
-        self.policy, self.goal, self.target_xyz = build_policy(scenario, self.robot)
+        with warnings.catch_warnings():  # a FitWarning goes into the metrics, with names
+            warnings.simplefilter("ignore", FitWarning)
+            self.policy, self.goal, self.target_xyz = build_policy(scenario, self.robot)
+        #: How well the policy reproduces its demonstration (cpsim.Policy.fit_report).
+        self.fit_report = self.policy.fit_report(self.driven)
         self.policy.alpha_py = scenario.coupling["alpha_py"]
         self.policy.alpha_pr = scenario.coupling["alpha_pr"]
 
@@ -223,6 +225,7 @@ class Simulation:
             "switch_targets": {str(i): info["resolved_target_xyz"]
                                for i, info in enumerate(infos) if "resolved_target_xyz" in info},
             "hand_site": constants.R_FINGERTIP,
+            "fit": self.fit_report,
             "diverged": diverged_at is not None,
             "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
             "diverged_cause": None if diverged_at is None else self._cause(code, texts),
@@ -235,16 +238,10 @@ class Simulation:
         return RunResult(log=log, meta=meta)
 
     def _cause(self, code: int, texts: list[str]) -> str:
-        """The one-line reason a run diverged, with a hint where the scenario explains it."""
-        cause = CAUSES[code]
+        """The one-line reason a run diverged (MuJoCo's own text for its warnings)."""
         if code == MJ_WARNING and texts:
-            cause = f"MuJoCo warning: {texts[0]}"
-        h_alpha = self.dt * self.policy.alpha_py
-        limit = COUPLING_STABLE_H_ALPHA.get(self.policy.integrator, 2.0)
-        if self.coupling and h_alpha > limit:
-            cause += (f" (coupling.alpha_py / run.control_hz = {h_alpha:.3g} exceeds "
-                      f"{limit}, where the {self.policy.integrator} step of eq. 14 is stable)")
-        return cause
+            return f"MuJoCo warning: {texts[0]}"
+        return CAUSES[code]
 
     def _nominal(self, goals: np.ndarray) -> dict[str, np.ndarray]:
         """The nominal plan: the same policy and goal schedule (the logged goal), no coupling

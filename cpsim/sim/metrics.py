@@ -112,6 +112,10 @@ def compute_metrics(log: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[st
     top["diverged_at_s"] = meta["diverged_at_s"]
     top["diverged_cause"] = meta.get("diverged_cause")
     top["mujoco_warnings"] = dict(meta.get("mujoco_warnings", {}))
+    fit = meta.get("fit") or {}
+    # How well the policy reproduces its demo (RMS / range per DOF), and the warnings above 5 %.
+    top["fit_error"] = fit.get("fit_error")
+    top["fit_warnings"] = list(fit.get("fit_warnings", []))
     top["coupling"] = bool(meta["coupling"])
     top["scenario"] = meta["name"]
     top["seed"] = int(meta["seed"])
