@@ -152,6 +152,23 @@ def test_a_diverged_run_is_a_row_marked_diverged(runs):
     assert rows[todo[1].run_id]["status"] == "ok"
 
 
+def test_a_run_that_says_it_failed_is_a_failed_row_with_its_reason(runs):
+    from dataclasses import replace
+
+    from cpsim.scenario import load_scenario
+
+    # Fixed eyes and a ball above the head: the ball is never seen, the arm never moves.
+    unseen = load_scenario("reach_ball", {"run.duration_s": 1.0, "vision.gaze": False,
+                                          "vision.ball_xyz_m": [0.65, -0.201, 2.026]})
+    todo = [replace(runs[0], scenario=unseen), replace(runs[1], scenario=load_scenario(
+        "push", {"run.duration_s": 1.0, "perturbation.0.force_n": [0, 1e12, 0]}))]
+    rows = _collect(todo, workers=0)
+    failed, diverged = rows[todo[0].run_id], rows[todo[1].run_id]
+    assert failed["status"] == "failed" and "never found" in failed["error"]
+    assert diverged["status"] == "diverged"
+    assert "MuJoCo warning: Nan, Inf or huge value in QACC" in diverged["error"]
+
+
 def test_interrupted_then_resumed_sweep_records_each_run_once(runs, client, tmp_path,
                                                               capsys):
     sweep_file = tmp_path / "small.toml"

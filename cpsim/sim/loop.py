@@ -227,7 +227,7 @@ class Simulation:
             "hand_site": constants.R_FINGERTIP,
             "fit": self.fit_report,
             "diverged": diverged_at is not None,
-            "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
+            "diverged_at_s": None if diverged_at is None else round(diverged_at * self.dt, 9),
             "diverged_cause": None if diverged_at is None else self._cause(code, texts),
             "mujoco_warnings": warnings,
             "mujoco_messages": texts,

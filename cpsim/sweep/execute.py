@@ -6,7 +6,8 @@ address, runs go to that existing cluster (``Client(address)``); its workers nee
 any policy files the scenarios name.
 
 A run that raises, or whose worker dies, becomes a row with ``status = "error"`` and the
-message; a diverged run is a row with ``status = "diverged"``. The sweep always goes on.
+message; a diverged run is a row with ``status = "diverged"`` (and its cause), a run that says
+it failed (``metrics["failure"]``) one with ``status = "failed"``. The sweep always goes on.
 """
 
 from __future__ import annotations
@@ -65,7 +66,10 @@ def run_one(run: RunSpec) -> dict[str, Any]:
         row.update({k: m.get(k) for k in METRIC_COLUMNS})
         if m.get("diverged"):
             row["status"] = "diverged"
-            row["error"] = f"diverged at {m.get('diverged_at_s')} s"
+            row["error"] = f"diverged at {m.get('diverged_at_s')} s: {m.get('diverged_cause')}"
+        elif m.get("failure"):
+            row["status"] = "failed"
+            row["error"] = str(m["failure"])
         else:
             row["status"] = "ok"
             row["error"] = None

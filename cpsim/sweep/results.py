@@ -76,7 +76,9 @@ def _decode(s: str) -> Any:
 
 
 #: Outcomes a row may record.
-STATUSES = ("ok", "diverged", "error")
+#: Row statuses: a healthy run, a diverged one, one that ran but says it failed (e.g. a vision
+#: run that never found its ball: metrics["failure"]), one that raised.
+STATUSES = ("ok", "diverged", "failed", "error")
 #: Metrics every ok row has (the others may be empty: no goal reached, no release, no target).
 OK_REQUIRED = ("tracking_rms_rad", "tracking_max_rad", "goal_error_rad", "peak_torque_nm",
                "torque_rms_nm", "saturation_fraction", "overshoot_rad")

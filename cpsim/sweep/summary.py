@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from cpsim.sweep.results import STATUSES
 from cpsim.sweep.spec import SummarySpec, SweepSpec
 
 
@@ -167,9 +168,9 @@ def text_summary(rows: Sequence[dict[str, Any]], spec: SweepSpec,
     worst run."""
     s = summary or spec.summary
     n = len(rows)
-    by = {st: sum(r.get("status") == st for r in rows) for st in ("ok", "diverged", "error")}
+    by = {st: sum(r.get("status") == st for r in rows) for st in STATUSES}
     lines = [f"sweep {spec.name}: {n} of {spec.n_runs} runs recorded: {by['ok']} ok, "
-             f"{by['diverged']} diverged, {by['error']} failed"]
+             f"{by['diverged']} diverged, {by['failed']} failed, {by['error']} errors"]
     vals = [(_value(r, s.metric), r) for r in rows]
     good = [(v, r) for v, r in vals if not math.isnan(v)]
     if good:
@@ -187,6 +188,6 @@ def text_summary(rows: Sequence[dict[str, Any]], spec: SweepSpec,
         what = " ".join(f"{d.name}={_label(worst.get(d.name))}" for d in spec.dimensions)
         lines.append(f"largest {s.metric}: {worst_v:.4g} at {what} seed={worst['seed']} "
                      f"coupling={_label(worst['coupling'])}")
-    for r in [r for r in rows if r.get("status") in ("error", "diverged")][:5]:
+    for r in [r for r in rows if r.get("status") != "ok"][:5]:
         lines.append(f"  {r['status']}: run {r['run_id']} (index {r['index']}): {r.get('error')}")
     return "\n".join(lines)
