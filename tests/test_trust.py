@@ -22,6 +22,15 @@ def _driven_q(res):
     return res.log["q"][:, [res.meta["joints"].index(j) for j in res.meta["driven"]]]
 
 
+@pytest.mark.parametrize("kind", ["cp2001", "dmp"])
+def test_nominal_plan_of_one_goal_is_the_uncoupled_plan_bit_for_bit(kind):
+    # (the compiled rollout path of the nominal plan)
+    res = run(load_scenario("reach", {"run.duration_s": 1.5, "policy.kind": kind}),
+              coupling=False)
+    assert np.array_equal(res.log["nominal_y"], res.log["plan_y"])
+    assert np.array_equal(res.log["nominal_r"], res.log["phase_r"])
+
+
 def test_nominal_plan_is_the_plan_of_an_unperturbed_uncoupled_run():
     # Bit for bit: the same policy, the same goal schedule (one switch), no coupling.
     res = run(load_scenario("goal_switch", {"run.duration_s": 2.0}), coupling=False)

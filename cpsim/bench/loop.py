@@ -94,7 +94,7 @@ def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
     t0 = time.perf_counter()
     for a, b in zip(bounds, bounds[1:] + [n], strict=True):
         for fn in events.get(a, ()):
-            fn(sim)
+            fn(sim.ctx)
         if a == n - 1 or a in events:
             dev = max(dev, float(np.abs(q - q_log[a]).max()))
         for k in range(a, b):

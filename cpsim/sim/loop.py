@@ -254,10 +254,14 @@ class Simulation:
         y_out, r_out = np.empty((n, nd)), np.empty((n, nd))
         if n == 0:
             return {"nominal_y": y_out, "nominal_r": r_out}
-        pol.reset(start=self.posture[self.driven_idx], goal=goals[0])
+        start = self.posture[self.driven_idx]
+        changes = np.flatnonzero((goals[1:] != goals[:-1]).any(axis=1)) + 1
+        if not changes.size:  # one goal: the compiled rollout (the same steps, bit for bit)
+            ro = pol.rollout(dt=self.dt, duration=(n - 1) * self.dt, goal=goals[0], start=start)
+            return {"nominal_y": ro.y[:n], "nominal_r": ro.r[:n]}
+        pol.reset(start=start, goal=goals[0])
         y_out[0] = pol.output()[0]
         r_out[0] = pol.phase()[0]
-        changes = np.flatnonzero((goals[1:] != goals[:-1]).any(axis=1)) + 1
         k0 = 1
         for k1 in [*changes.tolist(), n]:
             for k in range(k0, k1):
