@@ -39,6 +39,9 @@ MUTATIONS = [
     ("reach", "a softer servo", "[policy]", "[control]\nomega_n = 25.0\n\n[policy]"),
     ("two_arms", "one arm only", 'arms = ["right", "left"]', 'arms = ["right"]'),
     ("vibration", "vibration amplitude x 0.5", "amplitude_n = 15.0", "amplitude_n = 7.5"),
+    ("ball_occluded", "occlusion 30 times shorter", "occlude_s = [0.5, 1.3]",
+     "occlude_s = [0.5, 0.527]"),
+    ("reach_moving_ball", "the ball does not jump", "move_at_s = 0.9", "move_at_s = 3.9"),
 ]
 
 
