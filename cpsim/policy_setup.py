@@ -43,8 +43,14 @@ def grid_point(robot: Robot, label: list[float] | np.ndarray, arm: str = "right"
 
 
 def ik_goal(robot: Robot, joints: list[str], xyz_by_arm: dict[str, np.ndarray],
-            source: str) -> np.ndarray:
-    """Goal angles of the driven joints that put each arm's fingertip on its target."""
+            source: str, memo: dict | None = None) -> np.ndarray:
+    """Goal angles of the driven joints that put each arm's fingertip on its target.
+
+    memo: solutions already found on this robot, by joints and targets (a sweep's cache).
+    """
+    key = (tuple(joints), tuple((a, tuple(map(float, x))) for a, x in xyz_by_arm.items()))
+    if memo is not None and key in memo:
+        return memo[key].copy()
     q = robot.home_q.copy()
     for arm, xyz in xyz_by_arm.items():
         arm_joints = [j for j in joints if arm_of(j) == arm]
@@ -56,11 +62,15 @@ def ik_goal(robot: Robot, joints: list[str], xyz_by_arm: dict[str, np.ndarray],
                                 f"reach of the {arm} arm with {', '.join(arm_joints)} "
                                 f"(IK error {res.error_m * 1e3:.1f} mm)")
         q = res.q
-    return np.array([q[robot.joint_index(j)] for j in joints])
+    goal = np.array([q[robot.joint_index(j)] for j in joints])
+    if memo is not None:
+        memo[key] = goal.copy()
+    return goal
 
 
 def resolve_goal(table: dict[str, Any], scenario: Scenario, robot: Robot,
-                 default: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+                 default: np.ndarray | None, ik_memo: dict | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Goal angles and the right-arm Cartesian target from ``goal``/``target``/``target_xyz``."""
     joints = scenario.policy["joints"]
     arms = sorted({arm_of(j) for j in joints})
@@ -69,17 +79,21 @@ def resolve_goal(table: dict[str, Any], scenario: Scenario, robot: Robot,
     if table.get("target_xyz") is not None:
         xyz = np.asarray(table["target_xyz"], float)
         by_arm = {a: (xyz if a == "right" else xyz * [1, -1, 1]) for a in arms}
-        return ik_goal(robot, joints, by_arm, scenario.source), xyz
+        return ik_goal(robot, joints, by_arm, scenario.source, ik_memo), xyz
     if table.get("target") is not None:
         by_arm = {a: grid_point(robot, table["target"], a) for a in arms}
-        return ik_goal(robot, joints, by_arm, scenario.source), by_arm.get("right")
+        return ik_goal(robot, joints, by_arm, scenario.source, ik_memo), by_arm.get("right")
     if default is None:
         raise AssertionError("a goal must be resolvable")  # the loader guarantees a default
     return default, None
 
 
-def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, np.ndarray | None]:
-    """The scenario's policy, its goal (n_dof,) and the right-hand Cartesian target (or None)."""
+def build_policy(scenario: Scenario, robot: Robot, ik_memo: dict | None = None
+                 ) -> tuple[Policy, np.ndarray, np.ndarray | None]:
+    """The scenario's policy, its goal (n_dof,) and the right-hand Cartesian target (or None).
+
+    ik_memo: IK solutions on this robot to reuse and add to (see :func:`ik_goal`).
+    """
     pt = scenario.policy
     joints = pt["joints"]
     start = robot.home_q[[robot.joint_index(j) for j in joints]]
@@ -88,7 +102,7 @@ def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, 
         table = dict(pt)
         if all(pt[k] is None for k in ("goal", "target", "target_xyz")):
             table["target"] = [0.0, 0.0]
-        goal, xyz = resolve_goal(table, scenario, robot, None)
+        goal, xyz = resolve_goal(table, scenario, robot, None, ik_memo)
         try:
             if pt["demo"] == "human":
                 # A recorded-like human reach towards the grid target (or the centre); its own
@@ -118,6 +132,6 @@ def build_policy(scenario: Scenario, robot: Robot) -> tuple[Policy, np.ndarray, 
         if policy.n_dof != len(joints):
             raise ScenarioError(f"{scenario.source}: policy.joints: got {len(joints)} joints; "
                                 f"allowed: {policy.n_dof}, the policy's DOFs")
-        goal, xyz = resolve_goal(pt, scenario, robot, np.asarray(policy.goal, float))
+        goal, xyz = resolve_goal(pt, scenario, robot, np.asarray(policy.goal, float), ik_memo)
     policy.time_scale = policy.time_scale * pt["time_scale"]
     return policy, np.asarray(goal, float), xyz

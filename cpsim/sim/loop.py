@@ -17,6 +17,7 @@ import contextlib
 import sys
 import time
 from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import numpy as np
@@ -30,7 +31,7 @@ from cpsim.kinds import Kind, SensorFault, make
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
 from cpsim.scenario.types import Scenario
-from cpsim.sim.addons import addon_class
+from cpsim.sim.addons import Addon, addon_class
 from cpsim.sim.context import HookContext
 from cpsim.sim.log import LOG_KEYS, RunResult
 from cpsim.sim.tick_kernels import (
@@ -48,6 +49,9 @@ from cpsim.sim.tick_kernels import (
     tick_sense,
     tick_sense_plan,
 )
+
+if TYPE_CHECKING:
+    from cpsim.policy import Policy
 
 #: A run diverges when a joint angle [rad] or speed [rad/s], or a planned angle [rad], exceeds
 #: this in size or is not finite (as is any torque that is not finite, or a MuJoCo warning).
@@ -68,29 +72,54 @@ COUPLING_STABLE_H_ALPHA = {"rk4": 2.785, "euler": 2.0}
 #: that the path between samples is straight to well under a millimetre at reaching speeds.
 HAND_SAMPLE_S = 0.005
 
+def scenario_parts(scenario: Scenario) -> tuple[list[Kind], list[Addon]]:
+    """New instances of the scenario's perturbation kinds and addons (they hold run state)."""
+    kinds = [make(p) for p in scenario.perturbations]
+    addons = [addon_class(name)(table, scenario) for name, table in scenario.extra.items()]
+    return kinds, addons
+
+
+def build_scene(scenario: Scenario, kinds: list[Kind], addons: list[Addon]
+                ) -> tuple[mujoco.MjSpec, Robot]:
+    """The scene with what the kinds and addons add to it, compiled, and the robot on it."""
+    spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
+    for kind in kinds:
+        kind.build(spec)
+    for addon in addons:
+        addon.build(spec)
+    mv = scenario.model
+    # Model mismatch in MuJoCo only, on the robot's bodies and joints (not the props).
+    robot = load_robot(spec, mass_scale=mv["mass_scale"], added_armature=mv["armature"],
+                       damping_scale=mv["damping_scale"])
+    return spec, robot
+
+
+class Prebuilt(Protocol):
+    """Where a :class:`Simulation` takes its scene and policy from instead of building them
+    (e.g. :class:`cpsim.sim.cache.RunCache`); the same signatures as the functions it replaces.
+    What it returns must be the run's own: a model and a policy no other run will change."""
+
+    def scene(self, scenario: Scenario, kinds: list[Kind], addons: list[Addon]
+              ) -> tuple[mujoco.MjSpec, Robot]: ...
+
+    def policy(self, scenario: Scenario, robot: Robot
+               ) -> tuple[Policy, np.ndarray, np.ndarray | None]: ...
+
+
 class Simulation:
     """One scenario set up on the robot: the scene, the policy, the controller, the faults."""
 
     def __init__(self, scenario: Scenario, seed: int | None = None,
-                 coupling: bool | None = None):
+                 coupling: bool | None = None, *, prebuilt: Prebuilt | None = None):
         self.scenario = scenario
         self.seed = scenario.run["seed"] if seed is None else seed
         self.coupling = scenario.coupling["enabled"] if coupling is None else coupling
         self.rng = np.random.default_rng(self.seed)
 
-        spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
-        self.kinds = [make(p) for p in scenario.perturbations]
-        for kind in self.kinds:
-            kind.build(spec)
-        self.addons = [addon_class(name)(table, scenario)
-                       for name, table in scenario.extra.items()]
-        for addon in self.addons:
-            addon.build(spec)
-        mv = scenario.model
-        # Model mismatch in MuJoCo only, on the robot's bodies and joints (not the props).
-        self.robot: Robot = load_robot(spec, mass_scale=mv["mass_scale"],
-                                       added_armature=mv["armature"],
-                                       damping_scale=mv["damping_scale"])
+        self.kinds, self.addons = scenario_parts(scenario)
+        # A sweep worker's cache (cpsim.sim.cache) hands out the same pieces, already built.
+        scene = build_scene if prebuilt is None else prebuilt.scene
+        spec, self.robot = scene(scenario, self.kinds, self.addons)
         self.spec = spec
         self.model, self.data = self.robot.mj_model, self.robot.mj_data
         for kind in self.kinds:
@@ -103,7 +132,8 @@ class Simulation:
         self.driven = list(scenario.policy["joints"])
         self.driven_idx = np.array([self.robot.joint_index(j) for j in self.driven])
         self.posture = self.robot.home_q.copy()
-        self.policy, self.goal, self.target_xyz = build_policy(scenario, self.robot)
+        policy = build_policy if prebuilt is None else prebuilt.policy
+        self.policy, self.goal, self.target_xyz = policy(scenario, self.robot)
         self.policy.alpha_py = scenario.coupling["alpha_py"]
         self.policy.alpha_pr = scenario.coupling["alpha_pr"]
 
@@ -143,6 +173,9 @@ class Simulation:
         """Change the policy's goal on line (goal switch)."""
         self.goal = np.asarray(goal, dtype=float)
         self.policy.set_goal(self.goal)
+
+    #: Wall time [s] of the last run's control loop (the ticks; not the nominal plan after).
+    loop_time_s: float | None = None
 
     #: Run the loop through the fused compiled tick kernels; False runs the reference path
     #: (numpy glue, one call per operation). Both give bit-identical logs.
@@ -194,11 +227,13 @@ class Simulation:
         starts, stops, log_active = self._schedule(n)
         counters = self.data.warning.number  # a view: MuJoCo's per-kind warning counts
         counters[:] = 0
+        t0 = time.perf_counter()
         with _captured_mujoco_warnings() as texts:
             if self._kernels_apply():
                 log, diverged_at, code = self._loop_kernels(n, starts, stops, progress)
             else:
                 log, diverged_at, code = self._loop_reference(n, starts, stops, progress)
+        self.loop_time_s = time.perf_counter() - t0
         if diverged_at is None and counters.any():  # the last physics step warned
             diverged_at, code = n - 1, MJ_WARNING
         if progress is not None:
@@ -277,24 +312,33 @@ class Simulation:
         """The right fingertip [m] at HAND_SAMPLE_S spacing (and the last tick), for the arm
         (hand_xyz) and for the nominal plan on the nominal posture (nominal_hand_xyz); hand_k
         holds the tick of each sample."""
-        n = q.shape[0]
+        ks = self._hand_ticks(q.shape[0])
+        return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
+                "nominal_hand_xyz": self._fingertip(self._nominal_postures(nominal_y[ks]))}
+
+    def _hand_ticks(self, n: int) -> np.ndarray:
+        """Ticks of the hand-path samples: every HAND_SAMPLE_S and the last, (S,) int64."""
         stride = max(1, int(round(HAND_SAMPLE_S / self.dt)))
         ks = np.unique(np.r_[np.arange(0, n, stride), n - 1]) if n else np.zeros(0, int)
+        return ks.astype(np.int64)
+
+    def _nominal_postures(self, driven_rows: np.ndarray) -> np.ndarray:
+        """(S, 30) postures: the nominal posture with the driven joints at ``driven_rows``."""
+        qs = np.tile(self.posture, (driven_rows.shape[0], 1))
+        qs[:, self.driven_idx] = driven_rows
+        return qs
+
+    def _fingertip(self, qs: np.ndarray) -> np.ndarray:
+        """Right fingertip positions (S, 3) [m] at joint angles ``qs`` (S, 30), by MuJoCo."""
         m, d = self.model, mujoco.MjData(self.model)
         site = m.site(constants.R_FINGERTIP).id
-        qadr, didx = self.robot.qpos_adr, self.driven_idx
-        hand, nominal = np.empty((ks.size, 3)), np.empty((ks.size, 3))
-        qn = self.posture.copy()
-        for out, rows in ((hand, None), (nominal, nominal_y)):
-            for i, k in enumerate(ks):
-                if rows is None:
-                    d.qpos[qadr] = q[k]
-                else:
-                    qn[didx] = rows[k]
-                    d.qpos[qadr] = qn
-                mujoco.mj_kinematics(m, d)
-                out[i] = d.site_xpos[site]
-        return {"hand_k": ks.astype(np.int64), "hand_xyz": hand, "nominal_hand_xyz": nominal}
+        qadr = self.robot.qpos_adr
+        out = np.empty((qs.shape[0], 3))
+        for i, q in enumerate(qs):
+            d.qpos[qadr] = q
+            mujoco.mj_kinematics(m, d)
+            out[i] = d.site_xpos[site]
+        return out
 
     def _hooks(self, k: int, starts: dict, stops: dict) -> None:
         """The Python work of tick k, in order: perturbations that end, that begin, that act
@@ -525,11 +569,18 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
 
     A pure function of (scenario, seed, coupling): the same inputs give a bit-identical log.
     """
+    sim = Simulation(scenario, seed=seed, coupling=coupling)
+    return run_simulation(sim, progress)
+
+
+def run_simulation(sim: Simulation, progress: bool | Callable[[float], None] = False
+                   ) -> RunResult:
+    """Run a set-up simulation (see :func:`run`); metrics["timing"] holds the wall time of
+    ``sim.run`` and, as ``loop_s``, of its control loop alone."""
     from cpsim.sim.metrics import compute_metrics
 
-    sim = Simulation(scenario, seed=seed, coupling=coupling)
     sim.prepare()
-    cb = _progress_bar(scenario.name) if progress is True else (progress or None)
+    cb = _progress_bar(sim.scenario.name) if progress is True else (progress or None)
     t0 = time.perf_counter()
     result = sim.run(progress=cb)
     wall = time.perf_counter() - t0
@@ -538,7 +589,8 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
     for addon in sim.addons:
         result.metrics.update(addon.metrics(sim, result))
     result.metrics["timing"] = {"wall_time_s": wall, "real_time_factor":
-                                float(result.log["t"][-1] / wall) if wall else None}
+                                float(result.log["t"][-1] / wall) if wall else None,
+                                "loop_s": sim.loop_time_s}
     return result
 
 

@@ -29,7 +29,7 @@ PHASE_DONE = 0.95
 #: Window after the end of the last perturbation over which post-release behaviour is measured [s].
 POST_RELEASE_S = 0.5
 #: Points of the hand path compared at once with the nominal path (bounds the memory used).
-_PATH_CHUNK = 256
+_PATH_CHUNK = 64
 
 
 def _first_settled(ok: np.ndarray) -> int | None:
@@ -129,7 +129,13 @@ def compute_metrics(log: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[st
 
 def path_deviation(path: np.ndarray, reference: np.ndarray) -> float | None:
     """Largest distance [m] of the points of ``path`` (P, 3) from the polyline ``reference``
-    (R, 3), independent of time: how far the hand strayed from the nominal hand path."""
+    (R, 3), independent of time: how far the hand strayed from the nominal hand path.
+
+    Exact, without measuring every point against every segment: a point's distance to the
+    segments beside its nearest reference vertex bounds its distance to the polyline from
+    above, so once the points left have bounds below the largest distance found, none of them
+    can be the answer (points are measured in order of their bounds).
+    """
     if not len(path) or not len(reference):
         return None
     if len(reference) == 1:
@@ -137,9 +143,21 @@ def path_deviation(path: np.ndarray, reference: np.ndarray) -> float | None:
     a, b = reference[:-1], reference[1:]
     ab = b - a
     ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    from scipy.spatial import cKDTree
+
+    # The nearest polyline point is almost always on a segment next to the nearest vertex.
+    vertex = cKDTree(reference).query(path)[1]
+    seg = np.clip(vertex[:, None] + [-1, 0], 0, len(a) - 1)  # (P, 2)
+    pa = path[:, None, :] - a[seg]
+    u = np.clip(np.sum(pa * ab[seg], axis=2) / ab2[seg], 0.0, 1.0)
+    bound = np.sqrt(np.sum((pa - u[..., None] * ab[seg]) ** 2, axis=2).min(axis=1))
+    order = np.argsort(-bound, kind="stable")
     worst = 0.0
     for i in range(0, len(path), _PATH_CHUNK):
-        p = path[i:i + _PATH_CHUNK, None, :]
+        rows = order[i:i + _PATH_CHUNK]
+        if bound[rows[0]] <= worst:
+            break
+        p = path[rows, None, :]
         u = np.clip(np.einsum("pij,ij->pi", p - a, ab) / ab2, 0.0, 1.0)
         d2 = np.sum((a + u[..., None] * ab - p) ** 2, axis=2)
         worst = max(worst, float(np.sqrt(d2.min(axis=1)).max()))
