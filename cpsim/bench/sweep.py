@@ -5,6 +5,9 @@ x coupling on/off. Both sides are timed warm: the serial side after one run in t
 the Dask side after every worker has done one run (numba's kernels and the model are loaded
 once per process; that start-up is reported on its own row, with the cluster's start).
 
+A one-worker cluster runs the same sweep for the per-run overhead beside the control loop
+(set-up, nominal plan, metrics, Dask's round trip: what :mod:`cpsim.sim.cache` keeps small).
+
 Dask's per-run overhead is what the cluster adds beyond the runs' own compute:
 (workers x sweep wall time - sum of the runs' wall times on the workers) / runs; a no-op
 task's round trip (submit, run, result) is reported beside it.
@@ -54,6 +57,33 @@ def _plain_processes(runs: list, warm: Any) -> float:
         t0 = time.perf_counter()
         list(pool.map(_run_chunk, [runs[i::WORKERS] for i in range(WORKERS)]))
         return time.perf_counter() - t0
+
+
+def _cache_hits() -> dict:
+    from cpsim.sim.cache import PROCESS_CACHE
+
+    return dict(PROCESS_CACHE.hits)
+
+
+def _one_worker(runs: list, repeats: int) -> dict[str, Any]:
+    """The sweep on a one-worker Dask cluster, warmed by one run: wall time per run, mean
+    control-loop time of its runs (each run's own ``loop_s``), and the worker's cache hits."""
+    from cpsim.sweep.execute import dask_client, run_dask, warm_up
+
+    walls, loops = [], []
+    with dask_client(workers=1) as client:
+        client.wait_for_workers(1)
+        client.run(warm_up, runs[0].scenario)
+        for _ in range(repeats):
+            rows: list[dict] = []
+            t0 = time.perf_counter()
+            run_dask(runs, rows.append, client)
+            walls.append(time.perf_counter() - t0)
+            loops.append(float(np.mean([r["loop_s"] for r in rows])))
+        hits = next(iter(client.run(_cache_hits).values()))
+    best = int(np.argmin(walls))
+    return {"per_run": walls[best] / len(runs), "loop": loops[best], "walls": walls,
+            "hits": hits}
 
 
 def _spec(duration_s: float) -> Any:
@@ -122,6 +152,7 @@ def run(quick: bool) -> list[dict]:
             t1 = time.perf_counter()
             client.submit(_noop, i, pure=False).result()
             trips.append(time.perf_counter() - t1)
+    one = _one_worker(runs, repeats)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     t_serial = min(t_serials)
     best = int(np.argmin(t_dasks))
@@ -155,6 +186,16 @@ def run(quick: bool) -> list[dict]:
                  f"(1-min load average {load:.1f})"},
         {"section": SECTION, "name": "no-op task round trip", "value":
          float(np.median(trips)) * 1e3, "unit": "ms", "note": "submit + result, one at a time"},
+        {"section": SECTION, "name": "sweep overhead per run / loop", "value":
+         (one["per_run"] - one["loop"]) / one["loop"], "unit": "x", "target": 0.25,
+         "better": "lower", "note": f"one-worker Dask sweep: {one['per_run'] * 1e3:.1f} ms per "
+         f"run (best of {', '.join(f'{t:.2f}' for t in one['walls'])} s for {n} runs), of which "
+         f"the control loop {one['loop'] * 1e3:.1f} ms (mean); set-up, nominal plan, metrics "
+         f"and Dask are the rest. Cache hits on the worker: {one['hits']}"},
+        {"section": SECTION, "name": "sweep runs per second per worker",
+         "value": 1.0 / one["per_run"], "unit": "1/s", "better": "higher",
+         "note": f"one-worker Dask sweep; loop-bound limit 1 / loop time = "
+                 f"{1.0 / one['loop']:.1f} runs/s"},
         {"section": SECTION, "name": "cluster start", "value": t_start, "unit": "s",
          "note": f"LocalCluster({WORKERS} processes) up; worker warm-up (imports, numba cache, "
                  f"first run) another {t_warm:.2f} s"},

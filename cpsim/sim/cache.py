@@ -76,7 +76,8 @@ def _file_stamp(path: Any) -> list:
 
 def scene_key(scenario: Scenario, kinds: list[Kind], addons: list[Addon]) -> str:
     """Everything the compiled scene and the robot are made from, as one string."""
-    parts: list[Any] = [_file_stamp(constants.SCENE_XML)]
+    # The shipped scene file is part of the package (a process does not see it change).
+    parts: list[Any] = [str(constants.SCENE_XML)]
     for kind in kinds:
         if type(kind).build is not Kind.build:
             p = kind.p

@@ -29,7 +29,7 @@ PHASE_DONE = 0.95
 #: Window after the end of the last perturbation over which post-release behaviour is measured [s].
 POST_RELEASE_S = 0.5
 #: Points of the hand path compared at once with the nominal path (bounds the memory used).
-_PATH_CHUNK = 64
+_PATH_CHUNK = 16
 
 
 def _first_settled(ok: np.ndarray) -> int | None:

@@ -7,6 +7,7 @@ import contextlib
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -17,7 +18,8 @@ from cpsim.errors import CpsimError
 #: Default folder of a sweep's outputs: out/sweeps/<sweep name>.
 OUT_ROOT = Path("out") / "sweeps"
 #: Every file a sweep's folder may hold.
-SWEEP_PRODUCTS = ("results.csv", "sweep.json", "summary.txt", "summary.png", "errors.txt")
+SWEEP_PRODUCTS = ("results.csv", "sweep.json", "summary.txt", "summary.png", "errors.txt",
+                  "runs")
 #: How long to wait for a --scheduler to answer [s] (Dask's own default is 30 s).
 CONNECT_TIMEOUT_S = 5.0
 
@@ -106,7 +108,10 @@ def _sweep(args: argparse.Namespace, spec: Any, summary: Any, out: Path, table: 
 
     if not args.resume:  # a fresh sweep: no stale product of an abandoned one stays
         for name in SWEEP_PRODUCTS:
-            (out / name).unlink(missing_ok=True)
+            if (out / name).is_dir():  # runs/: the kept runs of [sweep] save
+                shutil.rmtree(out / name)
+            else:
+                (out / name).unlink(missing_ok=True)
     table.start()
     _write_manifest(out / "sweep.json", spec, len(runs))
     for line in table.rerun:
@@ -140,7 +145,7 @@ def _sweep(args: argparse.Namespace, spec: Any, summary: Any, out: Path, table: 
 
     try:
         if todo:
-            execute(todo, on_row, workers=0, client=client)
+            execute(todo, on_row, workers=0, client=client, save=spec.save, out_dir=out)
     except KeyboardInterrupt:
         print(f"sweep {spec.name}: interrupted; {len(table.recorded)} rows are in "
               f"{out / RESULTS_CSV}; run again with --resume to finish", file=sys.stderr)
@@ -166,5 +171,5 @@ def _write_manifest(path: Path, spec: Any, n_runs: int) -> None:
            "dimensions": [{"name": d.name, "key": d.key, "values": list(d.values),
                            "direction": d.direction, "follow": d.follow}
                           for d in spec.dimensions],
-           "seeds": list(spec.seeds), "coupling": list(spec.coupling)}
+           "seeds": list(spec.seeds), "coupling": list(spec.coupling), "save": list(spec.save)}
     path.write_text(json.dumps(doc, indent=2) + "\n")

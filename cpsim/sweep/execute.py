@@ -17,8 +17,9 @@ import socket
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from cpsim.errors import CpsimError
@@ -35,6 +36,8 @@ WORKER_CONFIG = {
     "distributed.admin.system-monitor.interval": "2s",
 }
 
+#: Folder of a sweep's kept runs (``[sweep] save``), one subfolder per run id.
+RUNS_DIR = "runs"
 #: Called with each finished row, in completion order.
 OnRow = Callable[[dict[str, Any]], None]
 
@@ -49,19 +52,27 @@ def _one_line(e: BaseException) -> str:
     return f"{type(e).__name__}: {msg}" if msg else type(e).__name__
 
 
-def run_one(run: RunSpec) -> dict[str, Any]:
+def run_one(run: RunSpec, save: Sequence[str] = (), out_dir: str | Path | None = None
+            ) -> dict[str, Any]:
     """Run one sweep run and return its row; never raises (an exception becomes the row's error).
 
     This is the function the Dask workers execute; it imports the runner lazily so a worker
-    pays the import once, on its first run.
+    pays the import once, on its first run. The set-up that runs share (scene, robot, policy,
+    nominal plan) comes from the process's :data:`cpsim.sim.cache.PROCESS_CACHE`; the results
+    are bit-identical to a fresh run. ``save`` ("log", "plot") keeps those files of the run in
+    ``out_dir/runs/<run_id>/``; without it nothing is written and no scene XML is made.
     """
     row = _base_row(run)
     t0 = time.perf_counter()
     try:
-        from cpsim.sim import run as run_scenario
+        from cpsim.sim.cache import run_cached
 
-        result = run_scenario(run.scenario, seed=run.seed, coupling=run.coupling)
+        result = run_cached(run.scenario, seed=run.seed, coupling=run.coupling,
+                            keep_scene_xml="log" in save)
+        if save:
+            _save_run(result, save, Path(out_dir or ".") / RUNS_DIR / run.run_id)
         m = result.metrics
+        row["loop_s"] = m["timing"]["loop_s"]  # not a column: for the benchmark
         row.update({k: m.get(k) for k in METRIC_COLUMNS})
         if m.get("diverged"):
             row["status"] = "diverged"
@@ -78,19 +89,41 @@ def run_one(run: RunSpec) -> dict[str, Any]:
     return row
 
 
+def _save_run(result: Any, save: Sequence[str], folder: Path) -> None:
+    """Write the files ``save`` asks for into ``folder``, replacing it whole."""
+    import json
+
+    from cpsim.outputs import staged_dir
+
+    with staged_dir(folder) as tmp:
+        if "log" in save:
+            from cpsim.sim import save_log
+
+            (tmp / "metrics.json").write_text(
+                json.dumps(result.metrics, indent=2, allow_nan=False) + "\n")
+            save_log(result, tmp / "log.npz")
+        if "plot" in save:
+            from cpsim.plots import plot_run
+
+            plot_run(result.log, result.meta, tmp / "plot.png")
+
+
 def warm_up(scenario: Any = None) -> int:
-    """Import the runner (and run a tiny scenario if given) so later runs pay no start-up cost."""
-    from cpsim.sim import run as run_scenario
+    """Import the runner (and run a scenario if given: it fills this process's cache and
+    loads the compiled kernels) so later runs pay no start-up cost."""
+    import cpsim.sim.cache  # noqa: F401
 
     if scenario is not None:
-        run_scenario(scenario)
+        run_one(RunSpec("warm-up", 0, {}, {}, scenario.run["seed"],
+                        scenario.coupling["enabled"], scenario))
     return os.getpid()
 
 
-def run_serial(runs: Iterable[RunSpec], on_row: OnRow) -> None:
+def run_serial(runs: Iterable[RunSpec], on_row: OnRow, save: Sequence[str] = (),
+               out_dir: str | Path | None = None) -> None:
     """Run in this process, one after the other."""
     for r in runs:
-        on_row(run_one(r))
+        on_row(run_one(r, save, out_dir))
 
 
 @contextmanager
@@ -143,7 +176,8 @@ def dask_client(workers: int = 2, scheduler: str | None = None,
         cluster.close()
 
 
-def run_dask(runs: Iterable[RunSpec], on_row: OnRow, client: Any) -> None:
+def run_dask(runs: Iterable[RunSpec], on_row: OnRow, client: Any, save: Sequence[str] = (),
+             out_dir: str | Path | None = None) -> None:
     """Submit every run to the client's cluster and hand rows back as they complete.
 
     On an interrupt (or an exception from ``on_row``) the runs still pending are cancelled and
@@ -157,7 +191,8 @@ def run_dask(runs: Iterable[RunSpec], on_row: OnRow, client: Any) -> None:
     futures = {}
     for r in runs:
         # pure=False: the key must not be reused across sweeps; run_id keeps it readable.
-        fut = client.submit(run_one, r, pure=False, key=f"cpsim-run-{r.run_id}-{time.time_ns()}")
+        fut = client.submit(run_one, r, tuple(save), None if out_dir is None else str(out_dir),
+                            pure=False, key=f"cpsim-run-{r.run_id}-{time.time_ns()}")
         futures[fut.key] = (fut, r)
     try:
         # with_results: the results arrive on Dask's own thread, so this thread only waits
@@ -181,16 +216,18 @@ def run_dask(runs: Iterable[RunSpec], on_row: OnRow, client: Any) -> None:
 
 
 def execute(runs: Iterable[RunSpec], on_row: OnRow, *, workers: int = 2,
-            scheduler: str | None = None, client: Any = None) -> None:
+            scheduler: str | None = None, client: Any = None, save: Sequence[str] = (),
+            out_dir: str | Path | None = None) -> None:
     """Run the runs: serially when ``workers == 0`` and no scheduler/client is given, else on Dask.
 
     ``client`` reuses an existing Dask client (tests, benchmarks); otherwise one is made from
-    ``scheduler`` or a new local cluster of ``workers`` processes.
+    ``scheduler`` or a new local cluster of ``workers`` processes. ``save`` and ``out_dir``:
+    see :func:`run_one` (a remote cluster's workers write to ``out_dir`` on their machines).
     """
     if client is not None:
-        run_dask(runs, on_row, client)
+        run_dask(runs, on_row, client, save, out_dir)
     elif scheduler is None and workers == 0:
-        run_serial(runs, on_row)
+        run_serial(runs, on_row, save, out_dir)
     else:
         with dask_client(workers, scheduler) as c:
-            run_dask(runs, on_row, c)
+            run_dask(runs, on_row, c, save, out_dir)

@@ -23,7 +23,9 @@ RESERVED = ("run_id", "index", "seed", "coupling", "status", "error", "wall_s", 
 #: Keys that have their own dimension in [sweep] and may not be varied with [[vary]].
 OWN_DIMENSIONS = {"run.seed": "sweep.seeds", "coupling.enabled": "sweep.coupling"}
 
-_SWEEP_KEYS = ("name", "description", "scenario", "seed", "seeds", "coupling")
+_SWEEP_KEYS = ("name", "description", "scenario", "seed", "seeds", "coupling", "save")
+#: What a sweep may keep of each run besides its row (``[sweep] save``), in DIR/runs/<run_id>/.
+SAVE_CHOICES = ("log", "plot")
 _VARY_KEYS = ("key", "name", "values", "grid", "random", "direction", "follow")
 _SUMMARY_KEYS = ("metric", "heatmap", "curves", "split")
 
@@ -85,6 +87,9 @@ class SweepSpec:
     #: Seeds the random samples of [[vary]] (not the runs: those take ``seeds``).
     seed: int
     summary: SummarySpec
+    #: What is kept of each run besides its row: "log" (log.npz, run.json, metrics.json),
+    #: "plot" (plot.png); nothing by default (a row needs neither).
+    save: tuple[str, ...] = ()
 
     @property
     def n_runs(self) -> int:
@@ -248,7 +253,7 @@ def sweep_from_dict(raw: dict[str, Any], *, source: str = "<sweep>",
     return SweepSpec(name=name, description=description, source=source,
                      scenario_path=scenario_path, base=base, set=overrides,
                      dimensions=tuple(dims), seeds=seeds, coupling=coupling, seed=seed,
-                     summary=summary)
+                     summary=summary, save=_save(chk, sw.get("save", [])))
 
 
 def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -274,6 +279,14 @@ def _seeds(chk: _Check, raw: Any) -> tuple[int, ...]:
     if (not isinstance(raw, list) or not raw or len(set(raw)) != len(raw)
             or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw)):
         raise chk.fail("sweep.seeds", raw, allowed)
+    return tuple(raw)
+
+
+def _save(chk: _Check, raw: Any) -> tuple[str, ...]:
+    if (not isinstance(raw, list) or len(set(map(repr, raw))) != len(raw)
+            or not all(isinstance(x, str) and x in SAVE_CHOICES for x in raw)):
+        raise chk.fail("sweep.save", raw, "a list of distinct names from " + ", ".join(
+            f'"{c}"' for c in SAVE_CHOICES) + ' (e.g. ["log", "plot"]), or [] for rows only')
     return tuple(raw)
 
 
