@@ -45,7 +45,6 @@ from cpsim.sim.tick_kernels import (
     RW_GOAL,
     RW_STRENGTH,
     tick_act,
-    tick_plan,
     tick_sense,
     tick_sense_plan,
 )
@@ -466,7 +465,7 @@ class Simulation:
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, plan, act = tick_sense_plan, tick_sense, tick_plan, tick_act
+        sense_plan, sense, act = tick_sense_plan, tick_sense, tick_act
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
@@ -488,11 +487,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None or bool(self._ticking)
-                code = plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW,
-                            limit)
+                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
+                                  RW, qpos, qvel, limit, counters, 0)  # the policy part only
             else:
                 code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters)
+                                  RW, qpos, qvel, limit, counters, 1)
             if code:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "

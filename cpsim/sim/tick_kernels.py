@@ -4,8 +4,9 @@ The per-tick glue of the loop (log rows, divergence check, policy step, referenc
 damping, clipping, actuator weakness, the actuator map) runs in three compiled calls instead of
 some thirty numpy calls. They do the same floating-point operations in the same order as the
 runner's reference path (``Simulation.use_kernels = False``), so both give bit-identical logs
-(tests/test_bench_loop.py). No ``nogil``: releasing and taking back the GIL costs more than
-these calls do.
+(tests/test_bench_loop.py). Only one kernel embeds the policy step (tick_sense_plan, with or
+without its sensing part): compiling the step into a kernel is most of a first run's wait.
+No ``nogil``: releasing and taking back the GIL costs more than these calls do.
 
 All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
 block per log key, so that every log array is a contiguous view and nothing is copied at the
@@ -107,18 +108,16 @@ def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
 
 
 @njit(cache=True)
-def tick_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit):
-    """Policy and reference acceleration only (after Python hooks); see :func:`_plan`."""
-    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
-
-
-@njit(cache=True)
 def tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, qpos,
-                     qvel, limit, warnings):
-    """Sensing, policy and reference acceleration in one call; a return code (OK, ...)."""
-    r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
-    if r:
-        return r
+                    qvel, limit, warnings, sense):
+    """Sensing (if ``sense``), policy and reference acceleration in one call; a return code
+    (OK, ...). With sense = 0 it is the policy part alone, after :func:`tick_sense` and the
+    Python hooks: one kernel for both, as every kernel that embeds the policy step compiles
+    it again (seconds on a first run)."""
+    if sense:
+        r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
+        if r:
+            return r
     return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
 
 
@@ -177,5 +176,5 @@ def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
         pass
 
 
-_tie_cache_to_sources((tick_sense, tick_plan, tick_sense_plan, tick_act),
+_tie_cache_to_sources((tick_sense, tick_sense_plan, tick_act),
                       (sys.modules[__name__], _pk, _ctl))
