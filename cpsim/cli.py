@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -43,6 +42,27 @@ def _print_summary(metrics: dict[str, Any]) -> None:
           f"{f(metrics['effort_nm2s'], '.1f')} N^2 m^2 s")
     if metrics["diverged"]:
         print(f"  DIVERGED at {metrics['diverged_at_s']:.3f} s: {metrics['diverged_cause']}")
+    for msg in metrics.get("fit_warnings") or ():
+        print(f"cpsim: warning: {msg}", file=sys.stderr)
+    if "ball_found" in metrics:
+        _print_vision_summary(metrics)
+
+
+def _print_vision_summary(m: dict[str, Any]) -> None:
+    """Found at, estimate error, hand to ball, frames lost, and why."""
+    v = m.get("vision", {})
+    found = (f"found at {m['ball_acquired_s']:.3f} s" if m["ball_found"] else "never found")
+    est = m.get("ball_estimate_error_m")
+    by_cause = v.get("frames_missing_by_cause", {})
+    why = ", ".join(f"{c} {n}" for c, n in by_cause.items() if c != "occluded by hand")
+    hand = by_cause.get("occluded by hand", 0)
+    print(f"  vision: ball {found} (searched {m['search_time_s']:.2f} s); estimate error "
+          + ("null" if est is None else f"{est * 1e3:.1f} mm")
+          + f"; hand to ball {m['hand_to_ball_m'] * 1e3:.1f} mm; "
+          f"frames lost {'null' if m['frames_lost'] is None else m['frames_lost']}"
+          + (f" ({why})" if why else "")
+          + (f"; own hand in front {hand}" if hand else "")
+          + f"; status {v.get('final_status')}")
 
 
 def _overrides(items: Sequence[str]) -> dict[str, Any]:
@@ -79,6 +99,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     paths = write_run(result, out, extra=extra)
     print(f"{scenario.name}: wrote {', '.join(p.name for p in paths.values())} to {out}/")
     _print_summary(result.metrics)
+    if result.metrics.get("failure"):
+        sys.stderr.write(f"cpsim: run failed: {result.metrics['failure']}\n")
+        return 1
     # A diverged run is a failed run; its outputs are kept for inspection.
     return 1 if result.diverged else 0
 
@@ -149,38 +172,59 @@ def _missing_golden() -> Any:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    import numpy as np
+    import warnings
 
     from cpsim.demo_io import read_demo
-    from cpsim.errors import InputError
-    from cpsim.limits import MAX_BASIS, MAX_SAMPLES, check_count
+    from cpsim.errors import FitWarning, InputError
+    from cpsim.limits import MAX_BASIS, check_count
     from cpsim.outputs import atomic_file, check_out_file
     from cpsim.policy import fit
 
     check_count("--n-basis", args.n_basis, MAX_BASIS, "the scenario maximum of policy.n_basis")
-    if not (math.isfinite(args.dt) and args.dt > 0):
-        raise InputError(f"--dt {args.dt:g}: allowed: a step > 0 s")
     check_out_file(args.out)
-    t, y, joints = read_demo(args.demo)
-    duration = float(t[-1] - t[0]) if len(t) else 0.0
-    # The report's rollout: refuse an absurd number of steps before allocating them.
-    if math.isfinite(duration):  # (a NaN time is the fit's to report)
-        check_count(f"{args.demo}: --dt {args.dt:g} over the demo's {duration:g} s: steps",
-                    duration / args.dt, MAX_SAMPLES, "raise --dt, or shorten the demo")
+    t, y, joints = read_demo(args.demo)  # at most MAX_SAMPLES samples, at most 600 s long
     try:
-        pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
+        with warnings.catch_warnings():  # reported below, with the joint names
+            warnings.simplefilter("ignore", FitWarning)
+            pol = fit(t, y, n_basis=args.n_basis, method=args.method, kind=args.kind)
     except InputError as e:
         raise InputError(f"{args.demo}: {e}") from None
-    ro = pol.rollout(dt=args.dt, duration=duration)
-    yi = np.column_stack([np.interp(t - t[0], ro.t, ro.y[:, i]) for i in range(y.shape[1])])
-    rng = np.ptp(y, axis=0)
-    nrmse = np.sqrt(np.mean((yi - y) ** 2, axis=0)) / np.where(rng > 0, rng, 1.0)
-    with atomic_file(args.out) as tmp:
-        pol.save(tmp)
+    try:
+        with atomic_file(args.out) as tmp:
+            pol.save(tmp)
+    except ValueError:  # JSON refuses NaN: the fit did not converge to finite numbers
+        raise InputError(f"{args.demo}: the fitted policy is not finite; allowed: a demo "
+                         "whose values and steps a fit can follow") from None
     names = joints or [f"dof{i}" for i in range(y.shape[1])]
     print(f"wrote {args.out}: {pol.kind}, {pol.n_dof} DOF x {pol.n_basis} basis ({args.method})")
-    for n, e in zip(names, nrmse, strict=True):
-        print(f"  {n}: reproduction error {e * 100:.3f} % of range")
+    for n, e in zip(names, pol.fit_error, strict=True):
+        print(f"  {n}: fit error (reproduction, RMS / range) {e * 100:.3f} %")
+    for msg in pol.fit_warnings(names):
+        print(f"cpsim: warning: {args.demo}: {msg}", file=sys.stderr)
+    return 0
+
+
+def cmd_metrics(args: argparse.Namespace) -> int:
+    """Recompute a run's metrics from its saved log alone (the log is the product)."""
+    import json
+
+    from cpsim.outputs import write_json
+    from cpsim.sim import compute_metrics, load_log
+
+    if args.out:
+        from cpsim.outputs import check_out_file
+
+        check_out_file(args.out)
+    res = load_log(args.log)
+    if "vision" in res.meta:
+        raise CpsimError(f"{args.log}: a vision run; allowed: a log without [vision] (the "
+                         "vision metrics need the eye cameras, which the log does not keep)")
+    metrics = compute_metrics(res.log, res.meta)
+    if args.out:
+        write_json(args.out, metrics)
+        print(f"wrote {args.out}")
+    else:
+        print(json.dumps(metrics, indent=2, allow_nan=False))
     return 0
 
 
@@ -206,7 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"cpsim {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, plot.png")
+    r = sub.add_parser("run", help="run a scenario; write metrics.json, log.npz, run.json, "
+                       "plot.png")
     r.add_argument("scenario", help="a scenario file, or the name of a shipped one (cpsim list)")
     r.add_argument("--out", help="output folder (default: out/<scenario name>)")
     r.add_argument("--no-coupling", action="store_true", help="run without the coupling terms")
@@ -227,12 +272,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_check)
 
     f = sub.add_parser("fit", help="fit a policy to a demonstration (CSV or NPZ)")
-    f.add_argument("demo", help="CSV (time column, one column per joint) or NPZ (t, y)")
+    f.add_argument("demo", help="CSV (a header row, then a time column and one column per "
+                   "joint) or NPZ (t, y)")
     f.add_argument("--out", required=True, help="policy JSON to write")
     f.add_argument("--n-basis", type=int, default=25)
     f.add_argument("--method", choices=("rls", "lwr", "lsq"), default="rls")
     f.add_argument("--kind", choices=("cp2001", "dmp"), default="cp2001")
-    f.add_argument("--dt", type=float, default=0.001, help="rollout step for the report [s]")
     f.set_defaults(func=cmd_fit)
 
     v = sub.add_parser("render", help="render the video of one run, or of runs side by side")
@@ -242,6 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="put the runs next to each other, each panel WIDTH x HEIGHT")
     _add_video_args(v)
     v.set_defaults(func=cmd_render)
+
+    mt = sub.add_parser("metrics", help="recompute metrics.json from a saved log.npz")
+    mt.add_argument("log", help="a log.npz written by cpsim run")
+    mt.add_argument("--out", help="metrics file to write (default: print it)")
+    mt.set_defaults(func=cmd_metrics)
 
     for name, mod, help_ in _EXTRA_COMMANDS:
         try:

@@ -1,7 +1,7 @@
 """A sweep worker's cache (cpsim.sim.cache): cached runs are bit-identical to fresh ones.
 
 Each cached run is compared with a fresh ``cpsim.sim.run`` of the same scenario and seed: every
-log array, every metric (but wall-clock timing) and the metadata. The runs of one cache are
+log array, every metric and the metadata (but its wall-clock times). The runs of one cache are
 ordered so that a reused piece carrying the previous run's state would show: a torque scale
 written into the model, an obstacle left solid, a held hand, a seeded human demo, the coupling.
 """
@@ -26,11 +26,10 @@ def _assert_same(fresh, cached) -> None:
     for k in fresh.log:
         assert fresh.log[k].dtype == cached.log[k].dtype, k
         assert np.array_equal(fresh.log[k], cached.log[k]), k
-    strip = ("timing",)
-    assert ({k: v for k, v in fresh.metrics.items() if k not in strip}
-            == {k: v for k, v in cached.metrics.items() if k not in strip})
-    assert ({k: v for k, v in fresh.meta.items() if k != "wall_time_s"}
-            == {k: v for k, v in cached.meta.items() if k != "wall_time_s"})
+    assert fresh.metrics == cached.metrics
+    clock = ("wall_time_s", "loop_time_s")
+    assert ({k: v for k, v in fresh.meta.items() if k not in clock}
+            == {k: v for k, v in cached.meta.items() if k not in clock})
 
 
 #: (scenario, overrides, seed, coupling), run in this order on one cache.

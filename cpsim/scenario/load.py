@@ -6,6 +6,7 @@ Every error is a :class:`~cpsim.errors.ScenarioError` whose message is one line:
 
 from __future__ import annotations
 
+import cmath
 import functools
 import math
 import tomllib
@@ -27,8 +28,17 @@ from cpsim.scenario.schema import (
 )
 from cpsim.scenario.types import Perturbation, Scenario
 
-#: Physics step of the model [s]; the control period must be a whole multiple of it.
-PHYSICS_DT_S = 0.001
+
+@functools.lru_cache(maxsize=1)
+def physics_dt_s() -> float:
+    """The scene's physics step [s], read from its ``<option timestep>`` (MuJoCo's default
+    0.002 s when absent); the control period must be a whole multiple of it."""
+    from xml.etree import ElementTree
+
+    from cpsim import constants
+
+    option = ElementTree.parse(constants.SCENE_XML).getroot().find("option")
+    return float(option.get("timestep", 0.002)) if option is not None else 0.002
 
 
 #: What a name that becomes an output folder (out/<name>) may be.
@@ -40,6 +50,24 @@ def is_safe_name(name: str) -> bool:
     """Whether ``name`` can be the folder of a run under the output root and stay inside it."""
     return (0 < len(name) <= 100 and not name.startswith(".") and "/" not in name
             and "\\" not in name and name.isprintable())
+
+
+def sampled_servo_radius(omega_n: float, zeta: float, period: float) -> float:
+    """Spectral radius of the servo's joint error e'' = -omega_n^2 e - 2 zeta omega_n e' with
+    the torque held over one control period (zero-order hold on a double integrator, which
+    the computed-torque servo makes of every joint). Above 1 the loop diverges however good
+    the plan: ``reach`` at 40 Hz (radius 1.56) saturates, at 50 Hz (exactly 1) it tracks."""
+    kp, kd, t = omega_n * omega_n, 2.0 * zeta * omega_n, period
+    a, b = 1.0 - 0.5 * kp * t * t, t - 0.5 * kd * t * t
+    c, d = -kp * t, 1.0 - kd * t
+    half_tr, det = 0.5 * (a + d), a * d - b * c
+    root = cmath.sqrt(half_tr * half_tr - det)
+    return max(abs(half_tr + root), abs(half_tr - root))
+
+
+#: Radius allowed above 1: the exact boundary (50 Hz at omega_n = 50, zeta = 1) runs, the
+#: joints' own damping making it stable.
+SERVO_RADIUS_TOL = 1e-9
 
 
 def format_value(value: Any) -> str:
@@ -112,6 +140,11 @@ class _Checker:
             if len(set(value)) != len(value):
                 raise self.fail(key, value, "a list without repeats")
             return list(value)
+        if kind == "tables":
+            if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+                raise self.fail(key, value, "a list of tables with the keys "
+                                + ", ".join(spec.fields))
+            return [self.table(f"{key}.{i}", v, spec.fields) for i, v in enumerate(value)]
         raise AssertionError(f"unknown field kind {kind}")  # a bug in the schema, not input
 
     def name(self, key: str, value: Any, what: str) -> str:
@@ -164,7 +197,7 @@ class _Checker:
 
 _KIND_NOUNS = {"str": "a string", "path": "a file path", "bool": "true or false",
                "float": "a number", "int": "an integer", "floats": "a list of numbers",
-               "strs": "a list of strings"}
+               "strs": "a list of strings", "tables": "a list of tables"}
 
 
 def _describe(spec: Field) -> str:
@@ -299,11 +332,25 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
         raise chk.fail("run.name", run["name"], NAME_ALLOWED)
 
     period = 1.0 / run["control_hz"]
-    n_sub = round(period / PHYSICS_DT_S)
-    if n_sub < 1 or abs(n_sub * PHYSICS_DT_S - period) > 1e-9:
+    step = physics_dt_s()
+    n_sub = round(period / step)
+    if n_sub < 1 or abs(n_sub * step - period) > 1e-9:
         raise chk.fail("run.control_hz", run["control_hz"], "a rate whose period is a whole "
-                       f"multiple of the {PHYSICS_DT_S * 1e3:g} ms physics step "
+                       f"multiple of the {step * 1e3:g} ms physics step "
                        "(1000, 500, 250, 200, 100 ... Hz)")
+    wn, zeta = tables["control"]["omega_n"], tables["control"]["zeta"]
+
+    def servo_stable(n_steps: int) -> bool:
+        return sampled_servo_radius(wn, zeta, n_steps * step) <= 1.0 + SERVO_RADIUS_TOL
+
+    if not servo_stable(n_sub):
+        n_max = 0
+        while servo_stable(n_max + 1):
+            n_max += 1
+        rates = (f">= {1.0 / (n_max * step):g} Hz" if n_max else "none")
+        raise chk.fail("run.control_hz", run["control_hz"], "a rate at which the servo is "
+                       f"stable when sampled: {rates} for control.omega_n = {wn:g} rad/s, "
+                       f"zeta = {zeta:g} (a lower omega_n allows lower rates)")
 
     # The policy's source and goal.
     base_dir = base_dir or Path.cwd()

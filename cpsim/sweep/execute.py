@@ -72,7 +72,7 @@ def run_one(run: RunSpec, save: Sequence[str] = (), out_dir: str | Path | None =
         if save:
             _save_run(result, save, Path(out_dir or ".") / RUNS_DIR / run.run_id)
         m = result.metrics
-        row["loop_s"] = m["timing"]["loop_s"]  # not a column: for the benchmark
+        row["loop_s"] = result.meta["loop_time_s"]  # not a column: for the benchmark
         row.update({k: m.get(k) for k in METRIC_COLUMNS})
         if m.get("diverged"):
             row["status"] = "diverged"
