@@ -14,7 +14,8 @@ the loop. The two are interleaved, repeat by repeat, so machine load affects the
 Rows, per scenario (``reach``: no perturbation; ``hold``: weld perturbation with coupling):
 µs per tick of the loop and of the floor, their ratio (target <= 1.3), the real-time factor
 (target >= 40 at 1 kHz), the same loop on the reference (pure-numpy glue) path, and the peak
-resident memory of a fresh process that runs a 10 s scenario and writes its log (target 300 MB).
+resident memory of a fresh ``cpsim run hold`` of 10 s with its log and plot (target 300 MB),
+and the wall time of a first ``cpsim run hold`` on an empty numba cache (target 8 s).
 """
 
 from __future__ import annotations
@@ -108,57 +109,78 @@ def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
 
 # VmHWM, not ru_maxrss: on Linux a child's ru_maxrss starts from the RSS of the process it was
 # forked from (the benchmark itself, a few hundred MB), whereas VmHWM belongs to its own image.
+# The child is what a user runs: ``cpsim run SCENARIO --set run.duration_s=D`` (log and plot).
 _RSS_SNIPPET = """
-import json, sys, tempfile, os
+import json, os, sys, tempfile
 def hwm_kb():
     with open("/proc/self/status") as f:
         return int(next(l for l in f if l.startswith("VmHWM")).split()[1])
-from cpsim.sim import run, save_log
-from cpsim.scenario import load_scenario
-sc = load_scenario(sys.argv[1], {"run.duration_s": float(sys.argv[2])})
+import cpsim.sim, cpsim.scenario
 base = hwm_kb()
-r = run(sc)
+from cpsim.cli import main
 with tempfile.TemporaryDirectory() as d:
-    save_log(r, os.path.join(d, "log.npz"))
+    main(["run", sys.argv[1], "--set", f"run.duration_s={sys.argv[2]}", "--out", d])
+    peak = hwm_kb()
     size = os.path.getsize(os.path.join(d, "log.npz"))
-peak = hwm_kb()
-nbytes = sum(v.nbytes for v in r.log.values())
-print(json.dumps({"base_kb": base, "peak_kb": peak, "log_bytes": nbytes, "npz_bytes": size,
-                  "ticks": len(r.log["t"])}))
+    plot = os.path.exists(os.path.join(d, "plot.png"))
+    log = cpsim.sim.load_log(os.path.join(d, "log.npz")).log
+print(json.dumps({"base_kb": base, "peak_kb": peak, "npz_bytes": size, "plot": plot,
+                  "log_bytes": sum(v.nbytes for v in log.values()), "ticks": len(log["t"])}))
 """
 
 
 def peak_rss(scenario: str = "hold", duration_s: float = 10.0) -> dict[str, float]:
-    """Peak RSS [kB] of a fresh interpreter that runs ``scenario`` for ``duration_s`` and
-    saves its log, with the peak after imports and the log size (Linux: /proc VmHWM)."""
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    """Peak RSS [kB] of a fresh interpreter running ``cpsim run scenario`` for ``duration_s``
+    (log and plot written), with the peak after importing the runner and the log size (Linux:
+    /proc VmHWM)."""
     out = subprocess.run([sys.executable, "-c", _RSS_SNIPPET, scenario, str(duration_s)],
-                         env=env, check=True, capture_output=True, text=True, timeout=600)
+                         env=_child_env(), check=True, capture_output=True, text=True,
+                         timeout=600)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _child_env(**extra: str) -> dict[str, str]:
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    return dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""),
+                **extra)
+
+
+# ``cpsim run hold`` (the shipped 4.5 s scenario, log and plot) in a fresh interpreter; numba's
+# compile events give the time each dispatcher took to compile (nested compiles included).
 _FIRST_RUN_SNIPPET = """
-import time
-t0 = time.perf_counter()
-from cpsim.sim import run
-from cpsim.scenario import load_scenario
-t1 = time.perf_counter()
-run(load_scenario("hold", {"run.duration_s": 1.5}))
-t2 = time.perf_counter()
-print(t1 - t0, t2 - t1)
+import json, sys, tempfile, time
+from numba.core import event
+own = {}
+class Timer(event.Listener):
+    stack = []
+    def on_start(self, ev):
+        self.stack.append(time.perf_counter())
+    def on_end(self, ev):
+        f = ev.data["dispatcher"].py_func
+        name = f.__module__.rsplit(".", 1)[-1] + "." + f.__qualname__
+        own[name] = own.get(name, 0.0) + time.perf_counter() - self.stack.pop()
+event.register("numba:compile", Timer())
+from cpsim.cli import main
+with tempfile.TemporaryDirectory() as d:
+    main(["run", "hold", "--out", d])
+print(json.dumps(own))
 """
 
 
-def first_run_s(cache_dir: str) -> tuple[float, float]:
-    """(import s, first 1.5 s hold run s) in a fresh interpreter with NUMBA_CACHE_DIR."""
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir,
-               PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    out = subprocess.run([sys.executable, "-c", _FIRST_RUN_SNIPPET], env=env, check=True,
+def first_run_s(cache_dir: str) -> tuple[float, dict[str, float]]:
+    """Wall time [s] of ``cpsim run hold`` in a fresh interpreter with NUMBA_CACHE_DIR
+    (interpreter start, imports, compiles, the run, its log and plot), and the compile time of
+    each numba dispatcher [s] (a callee's time is also in its caller's)."""
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _FIRST_RUN_SNIPPET],
+                         env=_child_env(NUMBA_CACHE_DIR=cache_dir), check=True,
                          capture_output=True, text=True, timeout=900)
-    a, b = out.stdout.strip().splitlines()[-1].split()
-    return float(a), float(b)
+    wall = time.perf_counter() - t0
+    return wall, json.loads(out.stdout.strip().splitlines()[-1])
+
+
+#: Target of the first ``cpsim run hold`` on an empty numba cache [s] (issue 18).
+FIRST_RUN_TARGET_S = 8.0
 
 
 def run(quick: bool) -> list[dict[str, Any]]:
@@ -198,26 +220,31 @@ def run(quick: bool) -> list[dict[str, Any]]:
                  note="0: the floor followed the loop's trajectory exactly"),
         ]
     if quick:
-        rows.append(_row("first run, cold numba cache", None, "s",
-                         note="skipped in a quick run (compiling every kernel takes ~8 s)"))
+        rows.append(_row("first run, cold numba cache", None, "s", FIRST_RUN_TARGET_S,
+                         note="skipped in a quick run (compiling every kernel takes seconds)"))
     else:
         try:
             with tempfile.TemporaryDirectory() as cache:
-                cold = first_run_s(cache)
-                warm = first_run_s(cache)
-            rows.append(_row("first run, cold numba cache", cold[1], "s",
-                             note=f"fresh process, 1.5 s hold incl. set-up; every kernel compiled "
-                                  f"(policy, controller, tick); import {cold[0]:.1f} s"))
-            rows.append(_row("first run, warm numba cache", warm[1], "s",
-                             note=f"same with the cache files present; import {warm[0]:.1f} s"))
+                cold, compiles = first_run_s(cache)
+                warm, _ = first_run_s(cache)
+            top = sorted(compiles.items(), key=lambda kv: -kv[1])[:4]
+            rows.append(_row("first run, cold numba cache", cold, "s", FIRST_RUN_TARGET_S,
+                             note="`cpsim run hold` in a fresh process, empty NUMBA_CACHE_DIR, "
+                                  "log and plot included; compiles: " + ", ".join(
+                                      f"{k} {v:.1f} s" for k, v in top)
+                                  + " (a callee's time is in its caller's too)"))
+            rows.append(_row("first run, warm numba cache", warm, "s",
+                             note="the same with the cache files present"))
         except (subprocess.SubprocessError, OSError, ValueError) as exc:
-            rows.append(_row("first run, cold numba cache", None, "s",
+            rows.append(_row("first run, cold numba cache", None, "s", FIRST_RUN_TARGET_S,
                              note=f"failed: {exc}"[:200]))
     try:
         mem = peak_rss("hold", 10.0)
         rows.append(_row("peak RSS, hold 10 s with its log", mem["peak_kb"] / 1024, "MB",
                          RSS_TARGET_MB,
-                         note=f"fresh process; {mem['base_kb'] / 1024:.0f} MB after imports, "
+                         note=f"`cpsim run hold --set run.duration_s=10` in a fresh process, "
+                              f"log{' and plot' if mem['plot'] else ''} written; "
+                              f"{mem['base_kb'] / 1024:.0f} MB after importing the runner, "
                               f"log {mem['log_bytes'] / 2**20:.1f} MB in memory, "
                               f"{mem['npz_bytes'] / 2**20:.1f} MB as npz, {mem['ticks']} ticks"))
     except (subprocess.SubprocessError, OSError, ValueError, KeyError) as exc:
