@@ -29,7 +29,7 @@ from cpsim.errors import CpsimError
 from cpsim.limits import MAX_DURATION_S, MAX_SAMPLES
 
 #: Metadata that differs between two runs of the same scenario and seed: kept out of log.npz.
-RUN_INFO_KEYS = ("wall_time_s",)
+RUN_INFO_KEYS = ("wall_time_s", "loop_time_s")
 #: Name of the file beside log.npz that holds them (and the host).
 RUN_JSON = "run.json"
 #: Timestamp of every member of log.npz (the earliest a zip file can hold).

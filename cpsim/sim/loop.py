@@ -18,6 +18,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import numpy as np
@@ -31,7 +32,7 @@ from cpsim.kinds import Kind, SensorFault, make
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
 from cpsim.scenario.types import Scenario
-from cpsim.sim.addons import addon_class
+from cpsim.sim.addons import Addon, addon_class
 from cpsim.sim.context import HookContext
 from cpsim.sim.log import LOG_KEYS, RunResult
 from cpsim.sim.tick_kernels import (
@@ -45,10 +46,12 @@ from cpsim.sim.tick_kernels import (
     RW_GOAL,
     RW_STRENGTH,
     tick_act,
-    tick_plan,
     tick_sense,
     tick_sense_plan,
 )
+
+if TYPE_CHECKING:
+    from cpsim.policy import Policy
 
 #: A run diverges when a joint angle [rad] or speed [rad/s], or a planned angle [rad], exceeds
 #: this in size or is not finite (as is any torque that is not finite, or a MuJoCo warning).
@@ -66,29 +69,54 @@ CAUSES = {
 #: that the path between samples is straight to well under a millimetre at reaching speeds.
 HAND_SAMPLE_S = 0.005
 
+def scenario_parts(scenario: Scenario) -> tuple[list[Kind], list[Addon]]:
+    """New instances of the scenario's perturbation kinds and addons (they hold run state)."""
+    kinds = [make(p) for p in scenario.perturbations]
+    addons = [addon_class(name)(table, scenario) for name, table in scenario.extra.items()]
+    return kinds, addons
+
+
+def build_scene(scenario: Scenario, kinds: list[Kind], addons: list[Addon]
+                ) -> tuple[mujoco.MjSpec, Robot]:
+    """The scene with what the kinds and addons add to it, compiled, and the robot on it."""
+    spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
+    for kind in kinds:
+        kind.build(spec)
+    for addon in addons:
+        addon.build(spec)
+    mv = scenario.model
+    # Model mismatch in MuJoCo only, on the robot's bodies and joints (not the props).
+    robot = load_robot(spec, mass_scale=mv["mass_scale"], added_armature=mv["armature"],
+                       damping_scale=mv["damping_scale"])
+    return spec, robot
+
+
+class Prebuilt(Protocol):
+    """Where a :class:`Simulation` takes its scene and policy from instead of building them
+    (e.g. :class:`cpsim.sim.cache.RunCache`); the same signatures as the functions it replaces.
+    What it returns must be the run's own: a model and a policy no other run will change."""
+
+    def scene(self, scenario: Scenario, kinds: list[Kind], addons: list[Addon]
+              ) -> tuple[mujoco.MjSpec, Robot]: ...
+
+    def policy(self, scenario: Scenario, robot: Robot
+               ) -> tuple[Policy, np.ndarray, np.ndarray | None]: ...
+
+
 class Simulation:
     """One scenario set up on the robot: the scene, the policy, the controller, the faults."""
 
     def __init__(self, scenario: Scenario, seed: int | None = None,
-                 coupling: bool | None = None):
+                 coupling: bool | None = None, *, prebuilt: Prebuilt | None = None):
         self.scenario = scenario
         self.seed = scenario.run["seed"] if seed is None else seed
         self.coupling = scenario.coupling["enabled"] if coupling is None else coupling
         self.rng = np.random.default_rng(self.seed)
 
-        spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
-        self.kinds = [make(p) for p in scenario.perturbations]
-        for kind in self.kinds:
-            kind.build(spec)
-        self.addons = [addon_class(name)(table, scenario)
-                       for name, table in scenario.extra.items()]
-        for addon in self.addons:
-            addon.build(spec)
-        mv = scenario.model
-        # Model mismatch in MuJoCo only, on the robot's bodies and joints (not the props).
-        self.robot: Robot = load_robot(spec, mass_scale=mv["mass_scale"],
-                                       added_armature=mv["armature"],
-                                       damping_scale=mv["damping_scale"])
+        self.kinds, self.addons = scenario_parts(scenario)
+        # A sweep worker's cache (cpsim.sim.cache) hands out the same pieces, already built.
+        scene = build_scene if prebuilt is None else prebuilt.scene
+        spec, self.robot = scene(scenario, self.kinds, self.addons)
         self.spec = spec
         self.model, self.data = self.robot.mj_model, self.robot.mj_data
         for kind in self.kinds:
@@ -101,9 +129,10 @@ class Simulation:
         self.driven = list(scenario.policy["joints"])
         self.driven_idx = np.array([self.robot.joint_index(j) for j in self.driven])
         self.posture = self.robot.home_q.copy()
+        policy = build_policy if prebuilt is None else prebuilt.policy
         with warnings.catch_warnings():  # a FitWarning goes into the metrics, with names
             warnings.simplefilter("ignore", FitWarning)
-            self.policy, self.goal, self.target_xyz = build_policy(scenario, self.robot)
+            self.policy, self.goal, self.target_xyz = policy(scenario, self.robot)
         #: How well the policy reproduces its demonstration (cpsim.Policy.fit_report).
         self.fit_report = self.policy.fit_report(self.driven)
         self.policy.alpha_py = scenario.coupling["alpha_py"]
@@ -145,6 +174,9 @@ class Simulation:
         """Change the policy's goal on line (goal switch)."""
         self.goal = np.asarray(goal, dtype=float)
         self.policy.set_goal(self.goal)
+
+    #: Wall time [s] of the last run's control loop (the ticks; not the nominal plan after).
+    loop_time_s: float | None = None
 
     #: Run the loop through the fused compiled tick kernels; False runs the reference path
     #: (numpy glue, one call per operation). Both give bit-identical logs.
@@ -196,11 +228,13 @@ class Simulation:
         starts, stops, log_active = self._schedule(n)
         counters = self.data.warning.number  # a view: MuJoCo's per-kind warning counts
         counters[:] = 0
+        t0 = time.perf_counter()
         with _captured_mujoco_warnings() as texts:
             if self._kernels_apply():
                 log, diverged_at, code = self._loop_kernels(n, starts, stops, progress)
             else:
                 log, diverged_at, code = self._loop_reference(n, starts, stops, progress)
+        self.loop_time_s = time.perf_counter() - t0
         if diverged_at is None and counters.any():  # the last physics step warned
             diverged_at, code = n - 1, MJ_WARNING
         if progress is not None:
@@ -278,24 +312,33 @@ class Simulation:
         """The right fingertip [m] at HAND_SAMPLE_S spacing (and the last tick), for the arm
         (hand_xyz) and for the nominal plan on the nominal posture (nominal_hand_xyz); hand_k
         holds the tick of each sample."""
-        n = q.shape[0]
+        ks = self._hand_ticks(q.shape[0])
+        return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
+                "nominal_hand_xyz": self._fingertip(self._nominal_postures(nominal_y[ks]))}
+
+    def _hand_ticks(self, n: int) -> np.ndarray:
+        """Ticks of the hand-path samples: every HAND_SAMPLE_S and the last, (S,) int64."""
         stride = max(1, int(round(HAND_SAMPLE_S / self.dt)))
         ks = np.unique(np.r_[np.arange(0, n, stride), n - 1]) if n else np.zeros(0, int)
+        return ks.astype(np.int64)
+
+    def _nominal_postures(self, driven_rows: np.ndarray) -> np.ndarray:
+        """(S, 30) postures: the nominal posture with the driven joints at ``driven_rows``."""
+        qs = np.tile(self.posture, (driven_rows.shape[0], 1))
+        qs[:, self.driven_idx] = driven_rows
+        return qs
+
+    def _fingertip(self, qs: np.ndarray) -> np.ndarray:
+        """Right fingertip positions (S, 3) [m] at joint angles ``qs`` (S, 30), by MuJoCo."""
         m, d = self.model, mujoco.MjData(self.model)
         site = m.site(constants.R_FINGERTIP).id
-        qadr, didx = self.robot.qpos_adr, self.driven_idx
-        hand, nominal = np.empty((ks.size, 3)), np.empty((ks.size, 3))
-        qn = self.posture.copy()
-        for out, rows in ((hand, None), (nominal, nominal_y)):
-            for i, k in enumerate(ks):
-                if rows is None:
-                    d.qpos[qadr] = q[k]
-                else:
-                    qn[didx] = rows[k]
-                    d.qpos[qadr] = qn
-                mujoco.mj_kinematics(m, d)
-                out[i] = d.site_xpos[site]
-        return {"hand_k": ks.astype(np.int64), "hand_xyz": hand, "nominal_hand_xyz": nominal}
+        qadr = self.robot.qpos_adr
+        out = np.empty((qs.shape[0], 3))
+        for i, q in enumerate(qs):
+            d.qpos[qadr] = q
+            mujoco.mj_kinematics(m, d)
+            out[i] = d.site_xpos[site]
+        return out
 
     def _hooks(self, k: int, starts: dict, stops: dict) -> None:
         """The Python work of tick k, in order: perturbations that end, that begin, that act
@@ -423,7 +466,7 @@ class Simulation:
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, plan, act = tick_sense_plan, tick_sense, tick_plan, tick_act
+        sense_plan, sense, act = tick_sense_plan, tick_sense, tick_act
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
@@ -445,11 +488,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None or bool(self._ticking)
-                code = plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW,
-                            limit)
+                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
+                                  RW, qpos, qvel, limit, counters, 0)  # the policy part only
             else:
                 code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters)
+                                  RW, qpos, qvel, limit, counters, 1)
             if code:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
@@ -526,15 +569,23 @@ def run(scenario: Scenario, *, seed: int | None = None, coupling: bool | None = 
 
     A pure function of (scenario, seed, coupling): the same inputs give a bit-identical log.
     """
+    sim = Simulation(scenario, seed=seed, coupling=coupling)
+    return run_simulation(sim, progress)
+
+
+def run_simulation(sim: Simulation, progress: bool | Callable[[float], None] = False
+                   ) -> RunResult:
+    """Run a set-up simulation (see :func:`run`); meta holds the wall time of ``sim.run``
+    (``wall_time_s``) and of its control loop alone (``loop_time_s``), both for run.json."""
     from cpsim.sim.metrics import compute_metrics
 
-    sim = Simulation(scenario, seed=seed, coupling=coupling)
     sim.prepare()
-    cb = _progress_bar(scenario.name) if progress is True else (progress or None)
+    cb = _progress_bar(sim.scenario.name) if progress is True else (progress or None)
     t0 = time.perf_counter()
     result = sim.run(progress=cb)
     wall = time.perf_counter() - t0
     result.meta["wall_time_s"] = wall
+    result.meta["loop_time_s"] = sim.loop_time_s
     result.metrics = compute_metrics(result.log, result.meta)
     for addon in sim.addons:
         result.metrics.update(addon.metrics(sim, result))
