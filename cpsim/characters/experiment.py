@@ -23,6 +23,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -31,7 +32,7 @@ import numpy as np
 from scipy.signal import butter, filtfilt
 
 from cpsim.characters.dataset import CharacterSet
-from cpsim.errors import InputError
+from cpsim.errors import FitWarning, InputError
 from cpsim.policy import Policy, fit
 
 #: The policy kinds compared.
@@ -85,8 +86,12 @@ def recording_window(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def fit_sample(t: np.ndarray, y: np.ndarray, kind: str) -> Policy:
     """The policy of one (prepared) demo; InputError when the kind cannot represent it (cp2001
-    and a coordinate whose start equals its goal, the paper's footnote 1)."""
-    return fit(t, y, n_basis=N_BASIS, method=METHOD, kind=kind)
+    and a coordinate whose start equals its goal, the paper's footnote 1). Its FitWarning is
+    not raised: the report lists every sample fitted worse than 5 % (``Policy.fit_error``
+    holds the same measure)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FitWarning)
+        return fit(t, y, n_basis=N_BASIS, method=METHOD, kind=kind)
 
 
 def try_fit(t: np.ndarray, y: np.ndarray, kind: str) -> tuple[Policy | None, str]:
