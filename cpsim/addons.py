@@ -11,7 +11,9 @@ from __future__ import annotations
 import importlib
 
 #: Light modules that register an addon's scenario table, by table name.
-ADDON_SCHEMAS: dict[str, str] = {"vision": "cpsim.vision.schema"}
+ADDON_SCHEMAS: dict[str, str] = {"vision": "cpsim.vision.schema",
+                                 "sequence": "cpsim.scenario.sequence",
+                                 "avoid": "cpsim.scenario.avoid"}
 
 _loaded = False
 

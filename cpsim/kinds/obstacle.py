@@ -27,6 +27,9 @@ class Obstacle(Kind):
         "pos_m": Field("floats", REQUIRED, "m", "Centre, world frame.", length=3),
         "size_m": Field("floats", [0.05, 0.05, 0.05], "m", "MuJoCo geom size (half-extents).",
                         min=0.0, exclusive_min=True),
+        "solid": Field("bool", True, doc="Collide with the arm inside the window; false: a "
+                       "marker the arm passes through (its penetration shows in "
+                       "min_clearance_m, with an [avoid] table)."),
     }
     colour = "tab:brown"
 
@@ -52,8 +55,16 @@ class Obstacle(Kind):
             PROP_CONAFFINITY if on else 0)
         model.geom_rgba[self.geom, 3] = 0.9 if on else 0.35
 
+    #: Inside its window (the [avoid] coupling repels only from obstacles that are there).
+    present = False
+
     def start(self, ctx: HookContext) -> None:
-        self._solid(ctx.model, True)
+        self.present = True
+        if self.p.params["solid"]:
+            self._solid(ctx.model, True)
+        else:
+            ctx.model.geom_rgba[self.geom, 3] = 0.6
 
     def stop(self, ctx: HookContext) -> None:
+        self.present = False
         self._solid(ctx.model, False)

@@ -315,6 +315,28 @@ class Policy(abc.ABC):
         self._set_goal_rows(self._S, self._S[K.R_START].copy(), gl)
         self._refresh()
 
+    def restart(self, goal: Any) -> None:
+        """Begin a new movement towards ``goal`` (absolute, (n_dof,) [rad]) from where the plan
+        is now: the phase starts again, the plan's position and velocity state (v, or z for
+        dmp) carry on, so the planned position and speed stay continuous. A subgoal of a
+        sequence is fed this way (:mod:`cpsim.sim.sequence`); ``set_goal`` keeps the phase."""
+        gl = as_vector(goal, self.n_dof, "goal")
+        S = self._S
+        here, vel, u = S[K.R_START] + S[K.R_Y], S[K.R_V].copy(), S[K.R_U].copy()
+        S[:] = 0.0
+        self._init_phase(S)
+        self._set_goal_rows(S, here, gl)
+        S[K.R_V] = vel
+        S[K.R_U] = u
+        self._refresh()
+
+    @property
+    def repulsion(self) -> np.ndarray:
+        """The extra velocity term u of eq. (2), y' = ... + u [rad/s], (n_dof,): a writable
+        view, held over every step until changed (the ``avoid`` coupling sets it each tick;
+        where it is 0 nothing is added). ``reset`` sets it to 0."""
+        return self._S[K.R_U]
+
     def step(self, dt: float, y_actual: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance the plan by dt [s] and return desired (y, yd, ydd), each (n_dof,), absolute.
 

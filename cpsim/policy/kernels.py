@@ -16,7 +16,12 @@ row   cp2001                 dmp
 7     start (absolute)       start (absolute)
 8     unused                 A  (forcing amplitude)
 9-11  y, yd, ydd output (absolute position)
+12    u  repulsion [rad/s]   u  (added to y', see below)
 ====  =====================  ==========================
+
+Row 12 is an extra velocity term of eq. (2), y' = ... + u, set from outside and held over a
+step (the potential-field ``avoid`` coupling, :mod:`cpsim.sim.avoid`). Where u is exactly 0 it
+is not added at all, so a policy without it steps bit for bit as before.
 
 ``P`` packs the scalar gains, already multiplied by the time scale:
 cp2001 ``[a_v, a_y, a_r, a_s, beta, b, a_py, a_pr]``;
@@ -47,8 +52,8 @@ EULER, RK4 = 0, 1
 #: Integrator names accepted by the public API, mapped to codes.
 INTEGRATORS = {"euler": EULER, "rk4": RK4}
 #: Rows of the packed state buffer (see the module docstring).
-N_ROWS = 12
-R_V, R_Y, R_RHO, R_S, R_F, R_DF, R_G, R_START, R_AMP, R_OY, R_OYD, R_OYDD = range(12)
+N_ROWS = 13
+R_V, R_Y, R_RHO, R_S, R_F, R_DF, R_G, R_START, R_AMP, R_OY, R_OYD, R_OYDD, R_U = range(13)
 
 
 #: Largest step, as a multiple of 1 / (fastest rate of the plan), that the integrators take:
@@ -94,20 +99,25 @@ def basis_numpy(s: np.ndarray, W: np.ndarray, CH: np.ndarray) -> tuple[np.ndarra
     return f, df
 
 
-def _cp_rhs_numpy(v, y, rho, s, f, df, g, e, P):
+def _with_u(dy, u):
+    """dy + u where u is not 0 (elsewhere dy untouched, bit for bit: -0.0 stays -0.0)."""
+    return np.where(u != 0.0, dy + u, dy)
+
+
+def _cp_rhs_numpy(v, y, rho, s, f, df, g, e, P, u):
     a_v, a_y, a_r, a_s, beta, b, a_py, a_pr = P[:8]
     dv = a_v * (beta * (g - y) - v)
-    dy = a_y * (f + 1.0) * v + a_py * e
+    dy = _with_u(a_y * (f + 1.0) * v + a_py * e, u)
     drho = a_r * (1.0 - rho) / (1.0 + a_pr * e * e)
     q = 1.0 - rho
     ds = a_s * (-s + (1.0 - s) * b * q * q)
     return dv, dy, drho, ds
 
 
-def _dmp_rhs_numpy(z, y, x, f, g, amp, e, P):
+def _dmp_rhs_numpy(z, y, x, f, g, amp, e, P, u):
     k, a_z, b_z, a_x, a_py, a_pr = P[:6]
     dz = k * (a_z * (b_z * (g - y) - z) + amp * f * x)
-    dy = k * z + a_py * e
+    dy = _with_u(k * z + a_py * e, u)
     dx = -a_x * x / (1.0 + a_pr * e * e)
     return dz, dy, dx
 
@@ -123,11 +133,11 @@ def _outputs_numpy(kind: int, S, W, CH, Q, P, ya, coupled):
     e = (ya - S[R_START] - S[R_Y]) if coupled else np.zeros_like(S[R_Y])
     if kind == 0:
         v, y, rho, s, g = S[R_V], S[R_Y], S[R_RHO], S[R_S], S[R_G]
-        dv, dy, drho, ds = _cp_rhs_numpy(v, y, rho, s, f, df, g, e, P)
+        dv, dy, drho, ds = _cp_rhs_numpy(v, y, rho, s, f, df, g, e, P, S[R_U])
         ydd = P[1] * (df * ds * v + (f + 1.0) * dv)
     else:
         z, y, x, g, amp = S[R_V], S[R_Y], S[R_RHO], S[R_G], S[R_AMP]
-        dz, dy, dx = _dmp_rhs_numpy(z, y, x, f, g, amp, e, P)
+        dz, dy, dx = _dmp_rhs_numpy(z, y, x, f, g, amp, e, P, S[R_U])
         ydd = P[0] * dz
     S[R_OY] = S[R_START] + S[R_Y]
     S[R_OYD] = dy
@@ -158,7 +168,7 @@ def _substep_numpy(kind, S, W, CH, P, dt, ya, coupled, method) -> None:
             if f is None:
                 f, df = basis_numpy(s, W, CH)
             ee = (ya - S[R_START] - y) if coupled else e
-            return _cp_rhs_numpy(v, y, rho, s, f, df, g, ee, P)
+            return _cp_rhs_numpy(v, y, rho, s, f, df, g, ee, P, S[R_U])
 
         X = [S[R_V].copy(), S[R_Y].copy(), S[R_RHO].copy(), S[R_S].copy()]
         k1 = rhs(*X, S[R_F], S[R_DF])
@@ -177,7 +187,7 @@ def _substep_numpy(kind, S, W, CH, P, dt, ya, coupled, method) -> None:
             if f is None:
                 f, _ = basis_numpy(x, W, CH)
             ee = (ya - S[R_START] - y) if coupled else e
-            return _dmp_rhs_numpy(z, y, x, f, g, amp, ee, P)
+            return _dmp_rhs_numpy(z, y, x, f, g, amp, ee, P, S[R_U])
 
         X = [S[R_V].copy(), S[R_Y].copy(), S[R_RHO].copy()]
         k1 = rhs(*X, S[R_F])
@@ -421,9 +431,11 @@ def _fill_slot(s, CH, Q, slot, with_df=True):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _cp_rhs1(v, y, rho, s, f, g, e, P):
+def _cp_rhs1(v, y, rho, s, f, g, e, P, u):
     dv = P[0] * (P[4] * (g - y) - v)
     dy = P[1] * (f + 1.0) * v + P[6] * e
+    if u != 0.0:  # the avoid term (row R_U); skipped when 0, so the sum is unchanged
+        dy += u
     drho = P[2] * (1.0 - rho) / (1.0 + P[7] * e * e)
     q = 1.0 - rho
     ds = P[3] * (-s + (1.0 - s) * P[5] * q * q)
@@ -431,9 +443,11 @@ def _cp_rhs1(v, y, rho, s, f, g, e, P):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dmp_rhs1(z, y, x, f, g, amp, e, P):
+def _dmp_rhs1(z, y, x, f, g, amp, e, P, u):
     dz = P[0] * (P[1] * (P[2] * (g - y) - z) + amp * f * x)
     dy = P[0] * z + P[4] * e
+    if u != 0.0:
+        dy += u
     dx = -P[3] * x / (1.0 + P[5] * e * e)
     return dz, dy, dx
 
@@ -446,11 +460,11 @@ def _outputs_tail(kind, S, P, ya, coupled, j, f, df):
     e = (ya[j] - st - y) if coupled else 0.0
     if kind == 0:
         v, rho, s = S[R_V, j], S[R_RHO, j], S[R_S, j]
-        dv, dy, drho, ds = _cp_rhs1(v, y, rho, s, f, g, e, P)
+        dv, dy, drho, ds = _cp_rhs1(v, y, rho, s, f, g, e, P, S[R_U, j])
         ydd = P[1] * (df * ds * v + (f + 1.0) * dv)
     else:
         z, x = S[R_V, j], S[R_RHO, j]
-        dz, dy, dx = _dmp_rhs1(z, y, x, f, g, S[R_AMP, j], e, P)
+        dz, dy, dx = _dmp_rhs1(z, y, x, f, g, S[R_AMP, j], e, P, S[R_U, j])
         ydd = P[0] * dz
     S[R_F, j] = f
     S[R_DF, j] = df
@@ -565,7 +579,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         for j in range(n):
             v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
             e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
-            kv, ky, kr, ks = _cp_rhs1(v, y, rho, s, S[R_F, j], S[R_G, j], e, P)
+            kv, ky, kr, ks = _cp_rhs1(v, y, rho, s, S[R_F, j], S[R_G, j], e, P, S[R_U, j])
             S[R_V, j] = v + dt * kv
             S[R_Y, j] = y + dt * ky
             S[R_RHO, j] = rho + dt * kr
@@ -574,7 +588,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     for j in range(n):
         v, y, rho, s = S[R_V, j], S[R_Y, j], S[R_RHO, j], S[R_S, j]
         e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
-        kv, ky, kr, ks = _cp_rhs1(v, y, rho, s, S[R_F, j], S[R_G, j], e, P)
+        kv, ky, kr, ks = _cp_rhs1(v, y, rho, s, S[R_F, j], S[R_G, j], e, P, S[R_U, j])
         T[0, j] = kv
         T[1, j] = ky
         T[2, j] = kr
@@ -602,6 +616,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
                 S[R_G, j],
                 e,
                 P,
+                S[R_U, j],
             )
             T[0, j] = kv
             T[1, j] = ky
@@ -627,7 +642,7 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         for j in range(n):
             z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
             e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
-            kz, ky, kx = _dmp_rhs1(z, y, x, S[R_F, j], S[R_G, j], S[R_AMP, j], e, P)
+            kz, ky, kx = _dmp_rhs1(z, y, x, S[R_F, j], S[R_G, j], S[R_AMP, j], e, P, S[R_U, j])
             S[R_V, j] = z + dt * kz
             S[R_Y, j] = y + dt * ky
             S[R_RHO, j] = x + dt * kx
@@ -635,7 +650,7 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     for j in range(n):
         z, y, x = S[R_V, j], S[R_Y, j], S[R_RHO, j]
         e = (ya[j] - S[R_START, j] - y) if coupled else 0.0
-        kz, ky, kx = _dmp_rhs1(z, y, x, S[R_F, j], S[R_G, j], S[R_AMP, j], e, P)
+        kz, ky, kx = _dmp_rhs1(z, y, x, S[R_F, j], S[R_G, j], S[R_AMP, j], e, P, S[R_U, j])
         T[0, j] = kz
         T[1, j] = ky
         T[2, j] = kx
@@ -653,7 +668,8 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
             y2 = S[R_Y, j] + c * T[1, j]
             e = (ya[j] - S[R_START, j] - y2) if coupled else 0.0
             kz, ky, kx = _dmp_rhs1(
-                S[R_V, j] + c * T[0, j], y2, T[_T_PH, j], T[_T_F, j], S[R_G, j], S[R_AMP, j], e, P
+                S[R_V, j] + c * T[0, j], y2, T[_T_PH, j], T[_T_F, j], S[R_G, j], S[R_AMP, j], e, P,
+                S[R_U, j],
             )
             T[0, j] = kz
             T[1, j] = ky

@@ -18,6 +18,8 @@ from typing import Any
 from cpsim.errors import ScenarioError
 from cpsim.kinds import KINDS, Checks
 from cpsim.scenario.schema import (
+    EXTRA_CHECKS,
+    EXTRA_LISTS,
     EXTRA_TABLES,
     METRIC_DIRECTIONS,
     PERTURBATION_COMMON,
@@ -320,11 +322,12 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     if check_names and _NAMES_CACHE is None:
         _NAMES_CACHE = model_names()
     chk = _Checker(source, _NAMES_CACHE if check_names else None)
-    allowed_top = (*TABLES, *EXTRA_TABLES, "perturbation", "expect")
+    allowed_top = (*TABLES, *EXTRA_TABLES, *EXTRA_LISTS, "perturbation", "expect")
     for key in raw:
         if key not in allowed_top:
             raise chk.unknown(key, "the tables " + ", ".join(
-                f"[{t}]" for t in (*TABLES, *EXTRA_TABLES)) + ", [[perturbation]], [expect]")
+                f"[{t}]" for t in (*TABLES, *EXTRA_TABLES)) + ", [[perturbation]], "
+                + "".join(f"[[{t}]], " for t in EXTRA_LISTS) + "[expect]")
     tables = {name: chk.table(name, raw.get(name, {}), fields) for name, fields in TABLES.items()}
     run, policy = tables["run"], tables["policy"]
     run["name"] = run["name"] or default_name
@@ -393,6 +396,13 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     expect = _expectations(chk, raw.get("expect", {}))
     extra = {name: chk.table(name, raw[name], fields) for name, fields in EXTRA_TABLES.items()
              if name in raw}
+    for name, (table, fields) in EXTRA_LISTS.items():
+        if name in raw:
+            items = chk.value(name, Field("tables", [], fields=fields), raw[name])
+            extra.setdefault(table, chk.table(table, {}, EXTRA_TABLES[table]))[name] = items
+    for name, check in EXTRA_CHECKS.items():
+        if name in extra:
+            check(_KindChecks(chk, policy["joints"]), extra[name], tables, perts)
     return Scenario(run=run, policy=policy, coupling=tables["coupling"],
                     control=tables["control"], model=tables["model"],
                     metrics=tables["metrics"], perturbations=tuple(perts), expect=expect,

@@ -6,6 +6,9 @@ This table is the single source of truth: the loader validates against it and
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from cpsim.fields import REQUIRED, Field
 from cpsim.kinds import KINDS
 from cpsim.limits import MAX_BASIS, MAX_DURATION_S
@@ -112,6 +115,14 @@ TABLES: dict[str, dict[str, Field]] = {
 #: Optional tables: present only when a scenario uses the part (runner addons, see
 #: ``cpsim.sim.addons.Addon``). A module that adds one registers its fields here.
 EXTRA_TABLES: dict[str, dict[str, Field]] = {}
+#: Arrays of tables of optional parts (``[[subgoal]]``): name -> (the optional table the list
+#: belongs to, the fields of one item). The loader puts the validated list into that table
+#: under the same name (the table's defaults filled in when only the list is given).
+EXTRA_LISTS: dict[str, tuple[str, dict[str, Field]]] = {}
+#: Cross-checks of an optional table against the rest of the scenario, by table name:
+#: ``check(checks, table, tables, perturbations)`` raises the loader's one-line error
+#: (``checks`` as a kind's, see cpsim.kinds.base.Checks; ``tables`` the validated [run] ...).
+EXTRA_CHECKS: dict[str, Callable[..., Any]] = {}
 
 #: Metrics that [expect] may bound and golden files keep, with the direction in which they
 #: get better ("equal": neither; "effect": a perturbation's intended effect, e.g. the delay of

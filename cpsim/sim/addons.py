@@ -26,7 +26,9 @@ if TYPE_CHECKING:
     from cpsim.sim.loop import Simulation
 
 #: Modules that register each addon's run-time class in ADDONS (imported by the runner).
-ADDON_MODULES: dict[str, str] = {"vision": "cpsim.vision.addon"}
+ADDON_MODULES: dict[str, str] = {"vision": "cpsim.vision.addon",
+                                 "sequence": "cpsim.sim.sequence",
+                                 "avoid": "cpsim.sim.avoid"}
 
 
 class Addon:

@@ -44,6 +44,9 @@ _ARRAYS = {"q": ("f", "J"), "qd": ("f", "J"), "tau": ("f", "J"), "saturated": ("
            "phase_r": ("f", "D"), "phase_s": ("f", "D"), "fed_y": ("f", "D"),
            "goal": ("f", "D"), "active": ("b", "P"), "contact_force": ("f", None),
            "nominal_y": ("f", "D"), "nominal_r": ("f", "D")}
+#: Arrays of optional parts, when present: the subgoal sequence's distance of the arm to each
+#: subgoal (n, len(meta.sequence.subgoals)) and the avoid coupling's clearance (n,) [m].
+_OPTIONAL = {"subgoal_error": "S", "clearance_m": None}
 #: The hand paths, sampled at the ticks ``hand_k`` (fewer rows than the log).
 _HAND = ("hand_xyz", "nominal_hand_xyz")
 
@@ -186,6 +189,18 @@ def check_log(path: Path, log: dict[str, np.ndarray], meta: Any) -> None:
             continue
         if a.dtype.kind not in "biuf" or a.ndim < 1 or len(a) != n:
             raise _fail(path, f"{key} is {a.dtype} {a.shape}, not numbers with {n} rows")
+    seq = meta.get("sequence")
+    n_sub = len(seq["subgoals"]) if isinstance(seq, dict) and isinstance(
+        seq.get("subgoals"), list) else None
+    for key, w in _OPTIONAL.items():
+        a = log.get(key)
+        if a is None:
+            continue
+        if w == "S" and n_sub is None:
+            raise _fail(path, f"{key} is logged but meta.sequence.subgoals is not a list")
+        want = (n,) if w is None else (n, n_sub)
+        if a.dtype.kind != "f" or a.shape != want:
+            raise _fail(path, f"{key} is {a.dtype} {a.shape}, not float {want}")
     mocap = log.get("mocap_pos")
     if mocap is not None and (mocap.ndim != 3 or mocap.shape[2] != 3):
         raise _fail(path, f"mocap_pos is {mocap.shape}, not ({n}, n_mocap, 3)")

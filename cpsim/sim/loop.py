@@ -146,6 +146,11 @@ class Simulation:
         self.goal = np.asarray(goal, dtype=float)
         self.policy.set_goal(self.goal)
 
+    #: How a goal change starts: False, g changes and the phase goes on (set_goal); True, a new
+    #: movement from where the plan is (Policy.restart: the subgoal sequence's default). The
+    #: nominal plan replays the logged goal schedule the same way.
+    goal_restarts: bool = False
+
     #: Run the loop through the fused compiled tick kernels; False runs the reference path
     #: (numpy glue, one call per operation). Both give bit-identical logs.
     use_kernels: bool = True
@@ -264,7 +269,7 @@ class Simulation:
                 y_out[k] = pol.step(self.dt)[0]
                 r_out[k] = pol.phase()[0]
             if k1 < n:
-                pol.set_goal(goals[k1])
+                (pol.restart if self.goal_restarts else pol.set_goal)(goals[k1])
                 y_out[k1] = pol.step(self.dt)[0]
                 r_out[k1] = pol.phase()[0]
             k0 = k1 + 1

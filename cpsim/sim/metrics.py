@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cpsim.kinds import KINDS
+from cpsim.sim.metrics_extra import path_metrics, subgoal_metrics
 
 #: Progress r at which a movement counts as done, for phase_delay_s.
 PHASE_DONE = 0.95
@@ -108,6 +109,8 @@ def compute_metrics(log: dict[str, np.ndarray], meta: dict[str, Any]) -> dict[st
 
     top["phase_delay_s"] = _phase_delay(t, log["phase_r"], log["nominal_r"])
     top["hand_final_error_m"] = _hand_error(log, meta)
+    top.update(path_metrics(log))
+    top.update(subgoal_metrics(log, meta))
     top["diverged"] = bool(meta["diverged"])
     top["diverged_at_s"] = meta["diverged_at_s"]
     top["diverged_cause"] = meta.get("diverged_cause")
@@ -166,6 +169,9 @@ def _hand_error(log: dict[str, np.ndarray], meta: dict[str, Any]) -> float | Non
     for i, p in enumerate(meta["perturbations"]):
         if p["kind"] == "goal_switch":
             target = switches.get(str(i))
+    seq = meta.get("sequence")
+    if seq and seq["subgoals"]:  # the last subgoal is the movement's final target
+        target = seq["subgoals"][-1]["target_xyz"]
     if target is None or not len(log["hand_xyz"]):
         return None
     return float(np.linalg.norm(log["hand_xyz"][-1] - np.asarray(target)))
