@@ -39,6 +39,18 @@ MUTATIONS = [
     ("reach", "a softer servo", "[policy]", "[control]\nomega_n = 25.0\n\n[policy]"),
     ("two_arms", "one arm only", 'arms = ["right", "left"]', 'arms = ["right"]'),
     ("vibration", "vibration amplitude x 0.5", "amplitude_n = 15.0", "amplitude_n = 7.5"),
+    ("subgoals_timing", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
+     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+    ("subgoals_reached", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
+     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+    ("subgoals_timing", "hold moved after the movement",
+     "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
+    ("subgoals_reached", "hold moved after the movement",
+     "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
+    ("subgoals_reached", "mode timing", 'mode = "reached"', 'mode = "timing"'),
+    ("avoid_sphere", "avoidance gain 0", "gain = 20.0", "gain = 0.0"),
+    ("avoid_sphere", "sphere moved off the path",
+     "pos_m = [0.611, -0.192, 1.092]", "pos_m = [0.611, -0.492, 1.092]"),
 ]
 
 

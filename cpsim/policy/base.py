@@ -317,18 +317,24 @@ class Policy(abc.ABC):
 
     def restart(self, goal: Any) -> None:
         """Begin a new movement towards ``goal`` (absolute, (n_dof,) [rad]) from where the plan
-        is now: the phase starts again, the plan's position and velocity state (v, or z for
-        dmp) carry on, so the planned position and speed stay continuous. A subgoal of a
+        is now: the phase starts again from its onset, the planned position and velocity carry
+        on (the velocity state is set so that the new movement starts at the plan's current
+        y'; under coupling, the internal v of a held plan can be far from it). A subgoal of a
         sequence is fed this way (:mod:`cpsim.sim.sequence`); ``set_goal`` keeps the phase."""
         gl = as_vector(goal, self.n_dof, "goal")
         S = self._S
-        here, vel, u = S[K.R_START] + S[K.R_Y], S[K.R_V].copy(), S[K.R_U].copy()
+        here, yd, u = S[K.R_OY].copy(), S[K.R_OYD].copy(), S[K.R_U].copy()
         S[:] = 0.0
         self._init_phase(S)
         self._set_goal_rows(S, here, gl)
-        S[K.R_V] = vel
         S[K.R_U] = u
+        self._refresh()  # f at the new phase
+        S[K.R_V] = self._velocity_state(S, yd - u)
         self._refresh()
+
+    @abc.abstractmethod
+    def _velocity_state(self, S: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """The velocity row (v, or z) whose uncoupled y' is ``yd`` at the phase in S."""
 
     @property
     def repulsion(self) -> np.ndarray:

@@ -77,6 +77,11 @@ class CP2001Policy(Policy):
     def _init_phase(self, S: np.ndarray) -> None:
         S[K.R_S] = self.s0
 
+    def _velocity_state(self, S: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        # y' = alpha_y (f(s) + 1) v (eq. 8); f + 1 > 0 for a stable policy
+        den = self._P[1] * (S[K.R_F] + 1.0)
+        return np.where(np.abs(den) > 1e-12, yd / np.where(np.abs(den) > 1e-12, den, 1.0), 0.0)
+
     def _fit_advice(self) -> str:
         # p = w v cannot move a DOF whose net move is small against its range (footnote 1)
         return 'kind = "dmp" represents such a DOF (e.g. one that moves out and back)'

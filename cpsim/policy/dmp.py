@@ -69,6 +69,9 @@ class DMPPolicy(Policy):
     def _init_phase(self, S: np.ndarray) -> None:
         S[K.R_RHO] = 1.0
 
+    def _velocity_state(self, S: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        return yd / self._P[0]  # y' = k z
+
     def _set_goal_rows(self, S: np.ndarray, start: np.ndarray, goal: np.ndarray) -> None:
         super()._set_goal_rows(S, start, goal)
         S[K.R_AMP] = np.where(self.amplitude_fixed, self.amplitude, goal - start)
