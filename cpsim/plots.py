@@ -38,7 +38,9 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     driven, joints = meta["driven"], meta["joints"]
     didx = [joints.index(j) for j in driven]
     n = len(driven)
-    fig, axes = plt.subplots(n + 2, 1, figsize=(9, 1.7 * (n + 2) + 0.8), sharex=True)
+    extra = [k for k in ("subgoal_error", "clearance_m") if k in log]
+    rows = n + 2 + len(extra)
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 1.7 * rows + 0.8), sharex=True)
     perts = meta["perturbations"]
     for i, (ax, name) in enumerate(zip(axes[:n], driven, strict=True)):
         ax.plot(t, log["plan_y"][:, i], color="tab:blue", lw=1.6, label="plan y")
@@ -63,6 +65,15 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=7, ncol=min(n, 4))
     shade_perturbations(ax, perts)
+    for ax, key in zip(axes[n + 2:], extra, strict=True):
+        if key == "subgoal_error":
+            plot_subgoals(ax, t, log[key], meta["sequence"])
+        else:
+            ax.plot(t, log[key] * 100.0, color="tab:brown", lw=1.2, label="arm clearance")
+            ax.axhline(0.0, color="k", lw=0.6)
+            ax.set_ylabel("clearance\n[cm]")
+            ax.legend(loc="best", fontsize=7)
+        shade_perturbations(ax, perts)
     status = "coupling on" if meta["coupling"] else "coupling off"
     if meta.get("diverged"):
         status += f", DIVERGED at {meta['diverged_at_s']:.3f} s"
@@ -72,3 +83,26 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_subgoals(ax: Any, t: np.ndarray, err: np.ndarray, seq: dict[str, Any]) -> None:
+    """The subgoal schedule: each subgoal's distance from the arm, its scheduled time (dotted),
+    the time it was fed (solid) and the first time within tolerance (a dot)."""
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, sg in enumerate(seq["subgoals"]):
+        c = colours[i % len(colours)]
+        scale = 100.0 if sg["kind"] == "target" else 1.0
+        ax.plot(t, err[:, i] * scale, color=c, lw=1.2, label=sg["label"])
+        ax.axvline(sg["at_s"], color=c, ls=":", lw=1)
+        if sg["fed_at_s"] is not None:
+            ax.axvline(sg["fed_at_s"], color=c, lw=1)
+            k0 = int(round(sg["fed_at_s"] / (t[1] - t[0]))) if len(t) > 1 else 0
+            hit = np.flatnonzero(err[k0:, i] <= sg["tolerance"])
+            if hit.size:
+                ax.plot(t[k0 + hit[0]], err[k0 + hit[0], i] * scale, "o", color=c, ms=4)
+    kinds = {sg["kind"] for sg in seq["subgoals"]}
+    unit = "cm" if kinds == {"target"} else "rad" if kinds == {"goal"} else "cm | rad"
+    ax.set_ylabel(f"to subgoal\n[{unit}]")
+    ax.set_title(f"subgoals, mode {seq['mode']}: scheduled (dotted), fed (solid), reached (dot)",
+                 fontsize=8)
+    ax.legend(loc="best", fontsize=7, ncol=len(seq["subgoals"]))

@@ -29,7 +29,8 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "tracking_rms_rad", "tracking_max_rad", "goal_error_rad", "time_to_goal_s",
     "peak_torque_nm", "torque_rms_nm", "saturation_fraction", "overshoot_rad",
     "post_release_tracking_max_rad", "post_release_peak_speed_rad_s", "phase_delay_s",
-    "hand_final_error_m", "diverged", "diverged_at_s",
+    "hand_final_error_m", "min_clearance_m", "contact_time_s", "path_length_m",
+    "extra_path_length_m", "subgoals_reached", "diverged", "diverged_at_s",
 )
 
 #: Name of the table in the output folder.
