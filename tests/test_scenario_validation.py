@@ -35,7 +35,7 @@ EXPECTED = {
                     "(at line 1, column 5)",
     "unknown_table": "runn: unknown key; allowed: the tables [run], [policy], [coupling], "
                      "[control], [model], [metrics], " + "".join(
-                         f"[{t}], " for t in _addon_tables()) + "[[perturbation]], [expect]",
+                         f"[{t}], " for t in _addon_tables()) + "[[perturbation]], [[subgoal]], [expect]",
     "unknown_key": "run.duraton_s: unknown key; allowed: the keys name, description, "
                    "duration_s, control_hz, seed",
     "wrong_type": "run.duration_s: got 'long'; allowed: a number > 0 and <= 600",
@@ -133,6 +133,7 @@ def test_shipped_scenarios_validate():
     assert names == sorted(["reach", "reach_human", "hold", "hold_open_loop", "push", "obstacle",
                             "goal_switch", "sensor_noise", "sensor_delay", "mass_mismatch",
                             "weak_actuator", "two_arms", "reach_ball", "reach_moving_ball",
-                            "ball_occluded", "reach_ball_distractor", "vibration"])
+                            "ball_occluded", "reach_ball_distractor", "vibration",
+                            "subgoals_timing", "subgoals_reached", "avoid_sphere"])
     for n in names:
         assert load_scenario(n).name == n
