@@ -42,6 +42,18 @@ MUTATIONS = [
     ("ball_occluded", "occlusion 30 times shorter", "occlude_s = [0.5, 1.3]",
      "occlude_s = [0.5, 0.527]"),
     ("reach_moving_ball", "the ball does not jump", "move_at_s = 0.9", "move_at_s = 3.9"),
+    ("subgoals_timing", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
+     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+    ("subgoals_reached", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
+     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+    ("subgoals_timing", "hold moved after the movement",
+     "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
+    ("subgoals_reached", "hold moved after the movement",
+     "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
+    ("subgoals_reached", "mode timing", 'mode = "reached"', 'mode = "timing"'),
+    ("avoid_sphere", "avoidance gain 0", "gain = 20.0", "gain = 0.0"),
+    ("avoid_sphere", "sphere moved off the path",
+     "pos_m = [0.611, -0.192, 1.092]", "pos_m = [0.611, -0.492, 1.092]"),
 ]
 
 
