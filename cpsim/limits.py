@@ -7,15 +7,15 @@ the longest run has physics steps, and a policy no more basis functions than a s
 
 from __future__ import annotations
 
-from cpsim.constants import N_JOINTS
 from cpsim.errors import InputError
 from cpsim.scenario.load import PHYSICS_DT_S
 from cpsim.scenario.schema import POLICY, RUN
 
 #: Most basis functions per DOF: the scenario schema's maximum of ``policy.n_basis``.
 MAX_BASIS = int(POLICY["n_basis"].max)
-#: Most DOF of a policy: a run drives at most every joint of the robot.
-MAX_DOF = N_JOINTS
+#: Most DOF of a policy: a run drives at most every joint of one robot (the shipped robots
+#: have 29 and 30; a robot folder of a larger one would raise this).
+MAX_DOF = 64
 #: Longest run [s]: the scenario schema's maximum of ``run.duration_s``.
 MAX_DURATION_S = float(RUN["duration_s"].max)
 #: Most samples of a trajectory (a log, a fit's rollout, a demo): the longest run in physics

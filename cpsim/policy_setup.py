@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 
-from cpsim import constants
 from cpsim.demo_io import read_demo
 from cpsim.errors import InputError, ScenarioError
 from cpsim.ik import solve_ik
@@ -24,12 +23,21 @@ DEMO_RATE_HZ = 100.0
 IK_TOL_M = 2e-3
 
 
-#: Fingertip site of each arm, the point that IK puts on a target.
-FINGERTIP = {"right": constants.R_FINGERTIP, "left": constants.L_FINGERTIP}
+def fingertip(robot: Robot, arm: str) -> str:
+    """Fingertip site of an arm, the point that IK puts on a target."""
+    return robot.spec.site(f"{arm}_fingertip")
 
 
-def arm_of(joint: str) -> str:
-    return "left" if joint.startswith("L_") else "right"
+def arm_of(robot: Robot, joint: str) -> str:
+    """The arm of a driven joint; joints of no arm chain count as the right arm's."""
+    return robot.spec.arm_of(joint) or "right"
+
+
+def mirror(robot: Robot, p: np.ndarray) -> np.ndarray:
+    """A point mirrored through the robot's sagittal plane (the base's, normal to left)."""
+    left = np.asarray(robot.spec.reach.left)
+    base = robot.mj_data.xpos[robot.mj_model.body(robot.spec.base).id]
+    return p - 2.0 * ((p - base) @ left) * left
 
 
 def grid_point(robot: Robot, label: list[float] | np.ndarray, arm: str = "right") -> np.ndarray:
@@ -38,7 +46,7 @@ def grid_point(robot: Robot, label: list[float] | np.ndarray, arm: str = "right"
     i = int(np.argmin(np.abs(labels - np.asarray(label)).sum(axis=1)))
     p = points[i].copy()
     if arm == "left":
-        p[1] = -p[1]
+        p = mirror(robot, p)
     return p
 
 
@@ -47,10 +55,10 @@ def ik_goal(robot: Robot, joints: list[str], xyz_by_arm: dict[str, np.ndarray],
     """Goal angles of the driven joints that put each arm's fingertip on its target."""
     q = robot.home_q.copy()
     for arm, xyz in xyz_by_arm.items():
-        arm_joints = [j for j in joints if arm_of(j) == arm]
+        arm_joints = [j for j in joints if arm_of(robot, j) == arm]
         if not arm_joints:
             continue
-        res = solve_ik(robot, FINGERTIP[arm], xyz, arm_joints, q0=q)
+        res = solve_ik(robot, fingertip(robot, arm), xyz, arm_joints, q0=q)
         if res.error_m > IK_TOL_M:
             raise ScenarioError(f"{source}: target {np.round(xyz, 3).tolist()} m is out of "
                                 f"reach of the {arm} arm with {', '.join(arm_joints)} "
@@ -63,12 +71,12 @@ def resolve_goal(table: dict[str, Any], scenario: Scenario, robot: Robot,
                  default: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
     """Goal angles and the right-arm Cartesian target from ``goal``/``target``/``target_xyz``."""
     joints = scenario.policy["joints"]
-    arms = sorted({arm_of(j) for j in joints})
+    arms = sorted({arm_of(robot, j) for j in joints})
     if table.get("goal") is not None:
         return np.asarray(table["goal"], float), None
     if table.get("target_xyz") is not None:
         xyz = np.asarray(table["target_xyz"], float)
-        by_arm = {a: (xyz if a == "right" else xyz * [1, -1, 1]) for a in arms}
+        by_arm = {a: (xyz if a == "right" else mirror(robot, xyz)) for a in arms}
         return ik_goal(robot, joints, by_arm, scenario.source), xyz
     if table.get("target") is not None:
         by_arm = {a: grid_point(robot, table["target"], a) for a in arms}

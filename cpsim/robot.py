@@ -1,16 +1,18 @@
-"""One loader, two engines: the MuJoCo scene and a Pinocchio model of the same db.xml.
+"""One loader, two engines: the MuJoCo scene and a Pinocchio model of the same robot.
 
-Pinocchio reads ``models/db/db.xml`` with ``buildModelFromMJCF``; this module makes it
-consistent with MuJoCo (measured pitfalls of mujoco 4.0.1 / pin 4.1.0, see DESIGN.md):
+The robot is a :class:`~cpsim.robots.RobotSpec` (its folder's robot.toml; default the DB).
+For the DB, Pinocchio reads ``models/db/db.xml`` with ``buildModelFromMJCF``; for a URDF robot
+both engines read the URDF (cpsim.robots.build). The loader makes Pinocchio consistent with
+MuJoCo (measured pitfalls of mujoco 4.0.1 / pin 4.1.0, see DESIGN.md):
 
-- the pose of the root body (``pelvis``) is dropped by the parser: it is re-applied to the
+- the pose of the root body (the base) is dropped by the parser: it is re-applied to the
   joints and frames attached to the universe;
 - ``<option gravity>`` is ignored: MuJoCo's gravity is copied;
 - armature is read and used by ``crba``/``rnea``; damping is read but ``rnea`` ignores it,
   so :attr:`Robot.damping` is what a controller adds (``mj_inverse`` adds ``D v``).
 
-Pinocchio's q/v order equals MuJoCo's qpos/qvel order equals :data:`cpsim.constants.JOINTS`
-(checked at load), so 30-vectors pass between the engines without permutation.
+Pinocchio's q/v order equals MuJoCo's qpos/qvel order equals the spec's ``joints`` (checked
+at load), so joint vectors pass between the engines without permutation.
 """
 
 from __future__ import annotations
@@ -22,63 +24,44 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from cpsim import constants as C
 from cpsim.errors import ModelError
+from cpsim.robots import RobotSpec, load_spec
+from cpsim.robots.build import build_pinocchio as _build_pinocchio
+from cpsim.robots.build import scene_spec
 
 ArrayLike = float | Sequence[float] | np.ndarray
 
 
-def _per_joint(value: ArrayLike, what: str) -> np.ndarray:
+def _per_joint(value: ArrayLike, what: str, n: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
-        arr = np.full(C.N_JOINTS, float(arr))
-    if arr.shape != (C.N_JOINTS,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ModelError(
-            f"{what} must be a non-negative scalar or a ({C.N_JOINTS},) array, got shape "
-            f"{arr.shape}"
+            f"{what} must be a non-negative scalar or a ({n},) array, got shape {arr.shape}"
         )
     return arr
 
 
-def _robot_bodies(model: mujoco.MjModel) -> np.ndarray:
-    """Ids of the bodies in the subtree of the pelvis (the robot, not props)."""
-    root = model.body(C.PELVIS).id
+def _robot_bodies(model: mujoco.MjModel, base: str) -> np.ndarray:
+    """Ids of the bodies in the subtree of the base (the robot, not props)."""
+    root = model.body(base).id
     ids = [b for b in range(model.nbody) if model.body_rootid[b] == model.body_rootid[root]]
     return np.asarray(ids, dtype=int)
 
 
-def build_pinocchio(mj_model: mujoco.MjModel) -> pin.Model:
-    """Pinocchio model of DB_XML, made consistent with ``mj_model`` (root pose, gravity)."""
-    model = pin.buildModelFromMJCF(str(C.DB_XML))
-    names = tuple(model.names[1:])
-    if names != C.JOINTS:
-        raise ModelError(f"Pinocchio joint order {names} differs from constants.JOINTS")
-    # Root pose of the pelvis as MuJoCo compiled it (static body: body_pos/quat are its pose).
-    pelvis = mj_model.body(C.PELVIS).id
-    quat = mj_model.body_quat[pelvis]  # w, x, y, z
-    rot = pin.Quaternion(quat[0], quat[1], quat[2], quat[3]).toRotationMatrix()
-    root = pin.SE3(rot, mj_model.body_pos[pelvis].copy())
-    for j in range(1, model.njoints):
-        if model.parents[j] == 0:
-            model.jointPlacements[j] = root * model.jointPlacements[j]
-    for i, frame in enumerate(model.frames):
-        if frame.parentJoint == 0 and frame.name != "universe":
-            frame.placement = root * frame.placement
-            model.frames[i] = frame
-    # The universe inertia (the fixed pelvis) does not enter the dynamics; move it anyway so
-    # that e.g. a centre-of-mass computation agrees with MuJoCo.
-    model.inertias[0] = root.act(model.inertias[0])
-    model.gravity = pin.Motion(np.asarray(mj_model.opt.gravity, dtype=float), np.zeros(3))
-    return model
+def build_pinocchio(mj_model: mujoco.MjModel, robot: RobotSpec | None = None) -> pin.Model:
+    """Pinocchio model of the robot (default the DB), consistent with ``mj_model``."""
+    return _build_pinocchio(robot or load_spec(), mj_model)
 
 
 @dataclass(eq=False)
 class Robot:
     """The MuJoCo model/data and the nominal Pinocchio model/data of the humanoid.
 
-    Vectors of length 30 are in :data:`cpsim.constants.JOINTS` order, which is also
-    Pinocchio's q/v order. ``qpos_adr``/``dof_adr`` give the MuJoCo addresses (they equal
-    ``arange(30)`` for scene.xml but not necessarily for a scene with props added first).
+    Joint vectors (n_joints,) are in ``spec.joints`` order, which is also Pinocchio's q/v
+    order. ``qpos_adr``/``dof_adr`` give the MuJoCo addresses (they equal ``arange(n)`` for
+    the robot's scene but not necessarily for a scene with props added first).
     """
 
     mj_model: mujoco.MjModel
@@ -94,6 +77,7 @@ class Robot:
     home_q: np.ndarray
     damping: np.ndarray
     actuator_ids: np.ndarray = field(repr=False)
+    spec: RobotSpec = field(repr=False, default=None)  # type: ignore[assignment]
     _joint_index: dict[str, int] = field(repr=False, default_factory=dict)
 
     def joint_index(self, name: str) -> int:
@@ -154,11 +138,11 @@ class Robot:
         self.mj_data.qvel[self.dof_adr] = 0.0 if qd is None else qd
         mujoco.mj_forward(self.mj_model, self.mj_data)
 
-    def reset_home(self) -> None:
-        """Reset ``mj_data`` to the ``home`` keyframe (props keep their own qpos0)."""
-        key = self.mj_model.key(C.HOME_KEY).id
-        mujoco.mj_resetDataKeyframe(self.mj_model, self.mj_data, key)
-        mujoco.mj_forward(self.mj_model, self.mj_data)
+    def reset_home(self, data: mujoco.MjData | None = None) -> None:
+        """Reset ``data`` (default ``mj_data``) to the home posture (props keep their qpos0)."""
+        reset_home(self.mj_model, self.mj_data if data is None else data, self.spec,
+                   self.qpos_adr, self.home_q)
+        mujoco.mj_forward(self.mj_model, self.mj_data if data is None else data)
 
     def site_position_pin(self, name: str, q: np.ndarray) -> np.ndarray:
         """World position (3,) [m] of a site at joint angles ``q`` (Pinocchio)."""
@@ -166,31 +150,57 @@ class Robot:
         pin.framesForwardKinematics(self.pin_model, self.pin_data, np.asarray(q, dtype=float))
         return self.pin_data.oMf[fid].translation.copy()
 
+    def arm_length(self, arm: str = "right") -> float:
+        """Shoulder-to-fingertip distance [m] at the home posture: the reaching grid's unit."""
+        sh = self.site_position_pin(self.spec.site(f"{arm}_shoulder"), self.home_q)
+        tip = self.site_position_pin(self.spec.site(f"{arm}_fingertip"), self.home_q)
+        return float(np.linalg.norm(tip - sh))
+
     def reach_targets(self) -> tuple[np.ndarray, np.ndarray]:
         """The 25 reaching targets of seed §4.2 at the home pose.
 
-        A vertical plane 0.65 m in front of R_SHOULDER (along +x), 5 x 5 points 20 cm apart,
-        centred on the shoulder. Returns ``labels`` (25, 2) in cm as (h, v) -- h positive
-        towards the robot's left (+y), v positive up -- and ``points`` (25, 3) world [m].
-        Order: index = 5 * iv + ih, iv from the bottom row, ih from h = -40 cm.
+        A vertical plane in front of the right shoulder (along the reaching frame's forward
+        axis), 5 x 5 points, centred on the shoulder; distance and spacing are fractions of
+        the arm's length (robot.toml [reach]; for the DB 0.65 m and 20 cm, as in the seed).
+        Returns ``labels`` (25, 2) as (h, v) in grid units of 20 cm (the seed's centimetres
+        on the DB) -- h positive towards the robot's left, v positive up -- and ``points``
+        (25, 3) world [m]. Order: index = 5 * iv + ih, iv from the bottom row, ih from the
+        rightmost column.
         """
-        shoulder = self.site_position_pin(C.R_SHOULDER, self.home_q)
-        n = C.REACH_GRID_N
-        offsets = (np.arange(n) - (n - 1) / 2) * C.REACH_SPACING_M
+        r = self.spec.reach
+        length = self.arm_length("right")
+        shoulder = self.site_position_pin(self.spec.site("right_shoulder"), self.home_q)
+        n = r.grid_n
+        unit = (np.arange(n) - (n - 1) / 2) * 0.2  # the seed's grid in 20 cm steps
+        offsets = (np.arange(n) - (n - 1) / 2) * (r.spacing_fraction * length)
+        d = r.plane_fraction * length
+        fwd, left, up = (np.asarray(a) for a in (r.forward, r.left, r.up))
         labels = np.empty((n * n, 2))
         points = np.empty((n * n, 3))
         for iv in range(n):
             for ih in range(n):
                 k = n * iv + ih
                 h, vv = offsets[ih], offsets[iv]
-                labels[k] = (round(h * 100.0), round(vv * 100.0))
-                points[k] = shoulder + (C.REACH_PLANE_DISTANCE_M, h, vv)
+                labels[k] = (round(unit[ih] * 100.0), round(unit[iv] * 100.0))
+                points[k] = shoulder + d * fwd + h * left + vv * up
         return labels, points
+
+
+def reset_home(m: mujoco.MjModel, d: mujoco.MjData, spec: RobotSpec, qpos_adr: np.ndarray,
+               home_q: np.ndarray) -> None:
+    """Reset ``d`` to the home posture: the robot's keyframe if it has one, else qpos0 with
+    the robot's joints at ``home_q`` (robot.toml [home] q)."""
+    if spec.home_key is not None:
+        mujoco.mj_resetDataKeyframe(m, d, m.key(spec.home_key).id)
+    else:
+        mujoco.mj_resetData(m, d)
+        d.qpos[qpos_adr] = home_q
 
 
 def load_robot(
     spec: mujoco.MjSpec | None = None,
     *,
+    robot: RobotSpec | str | None = None,
     mass_scale: float = 1.0,
     armature: ArrayLike | None = None,
     damping: ArrayLike | None = None,
@@ -199,8 +209,9 @@ def load_robot(
 ) -> Robot:
     """Compile the scene and build the matching Pinocchio model.
 
-    spec: an MjSpec of scene.xml that a scenario may have modified (props, mocap bodies,
-        equalities); default: SCENE_XML. It is compiled as given (not modified).
+    spec: an MjSpec of the robot's scene that a scenario may have modified (props, mocap
+        bodies, equalities); default: the robot's scene. It is compiled as given.
+    robot: the robot (a RobotSpec, or a shipped robot's name or a robot folder); default db.
     mass_scale: factor on the mass and inertia of every robot body, in MuJoCo only.
     armature: joint armature [kg m^2] (scalar or (30,)) replacing the nominal, MuJoCo only.
     damping: joint damping [N m s/rad] (scalar or (30,)) replacing the nominal, MuJoCo only.
@@ -210,17 +221,19 @@ def load_robot(
     The variations make a model mismatch for robustness studies; the Pinocchio model and
     :attr:`Robot.damping` stay nominal (what the controller believes).
     """
+    rs = robot if isinstance(robot, RobotSpec) else load_spec(robot or "db")
     if spec is None:
-        spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+        spec = scene_spec(rs)
     mj_model = spec.compile()
+    n = len(rs.joints)
     if not (np.isfinite(mass_scale) and mass_scale > 0):
         raise ModelError(f"mass_scale must be a positive number, got {mass_scale!r}")
 
     jids = []
-    for name in C.JOINTS:
+    for name in rs.joints:
         j = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if j < 0:
-            raise ModelError(f"the scene lacks joint {name!r}; expected: {', '.join(C.JOINTS)}")
+            raise ModelError(f"the scene lacks joint {name!r}; expected: {', '.join(rs.joints)}")
         jids.append(j)
     jids_a = np.asarray(jids)
     qpos_adr = mj_model.jnt_qposadr[jids_a].astype(int)
@@ -228,21 +241,21 @@ def load_robot(
 
     changed = False
     if mass_scale != 1.0:
-        bodies = _robot_bodies(mj_model)
+        bodies = _robot_bodies(mj_model, rs.base)
         mj_model.body_mass[bodies] *= mass_scale
         mj_model.body_inertia[bodies] *= mass_scale
         changed = True
     if armature is not None:
-        mj_model.dof_armature[dof_adr] = _per_joint(armature, "armature")
+        mj_model.dof_armature[dof_adr] = _per_joint(armature, "armature", n)
         changed = True
     if damping is not None:
-        mj_model.dof_damping[dof_adr] = _per_joint(damping, "damping")
+        mj_model.dof_damping[dof_adr] = _per_joint(damping, "damping", n)
         changed = True
     if added_armature:
-        mj_model.dof_armature[dof_adr] += _per_joint(added_armature, "added_armature")
+        mj_model.dof_armature[dof_adr] += _per_joint(added_armature, "added_armature", n)
         changed = True
     if damping_scale != 1.0:
-        mj_model.dof_damping[dof_adr] *= _per_joint(damping_scale, "damping_scale")
+        mj_model.dof_damping[dof_adr] *= _per_joint(damping_scale, "damping_scale", n)
         changed = True
     mj_data = mujoco.MjData(mj_model)
     if changed:
@@ -251,7 +264,7 @@ def load_robot(
         mujoco.mj_setConst(mj_model, mj_data)
 
     act_ids = []
-    for name in C.ACTUATORS:
+    for name in rs.joints:  # torque motors named after their joints
         a = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
         if a < 0:
             raise ModelError(f"the scene lacks actuator {name!r}")
@@ -263,12 +276,14 @@ def load_robot(
                         mj_model.actuator_forcerange[act, 1], np.inf)
     torque_limits = np.minimum(ctrl_hi * np.abs(mj_model.actuator_gear[act, 0]), force_hi)
 
-    pin_model = build_pinocchio(mj_model)
+    pin_model = _build_pinocchio(rs, mj_model)
     pin_data = pin_model.createData()
 
-    key = mj_model.key(C.HOME_KEY).id
-    home_q = mj_model.key_qpos[key][qpos_adr].copy()
-    mujoco.mj_resetDataKeyframe(mj_model, mj_data, key)
+    if rs.home_key is not None:
+        home_q = mj_model.key_qpos[mj_model.key(rs.home_key).id][qpos_adr].copy()
+    else:
+        home_q = np.array([rs.home_q.get(j, 0.0) for j in rs.joints])
+    reset_home(mj_model, mj_data, rs, qpos_adr, home_q)
     mujoco.mj_forward(mj_model, mj_data)
 
     return Robot(
@@ -276,7 +291,7 @@ def load_robot(
         mj_data=mj_data,
         pin_model=pin_model,
         pin_data=pin_data,
-        joint_names=C.JOINTS,
+        joint_names=rs.joints,
         qpos_adr=qpos_adr,
         dof_adr=dof_adr,
         torque_limits=torque_limits,
@@ -285,5 +300,6 @@ def load_robot(
         home_q=home_q,
         damping=np.asarray(pin_model.damping, dtype=float).copy(),
         actuator_ids=act,
-        _joint_index={n: i for i, n in enumerate(C.JOINTS)},
+        spec=rs,
+        _joint_index={name: i for i, name in enumerate(rs.joints)},
     )

@@ -7,11 +7,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cpsim import constants as C
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import InputError, ModelError
 from cpsim.ik import solve_ik
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+
+DB = load_spec("db")
+REACH, TIP = DB.reach_joints("right"), DB.site("right_fingertip")
 
 DURATION_S = 2.0
 
@@ -32,8 +35,8 @@ def goal():
     robot = load_robot()
     _, points = robot.reach_targets()
     # Upper-left corner of the grid: the farthest and highest target, a large reach.
-    q = solve_ik(robot, C.R_FINGERTIP, points[24], C.REACH_JOINTS, posture_weight=1e-2).q
-    return q[robot.joint_indices(C.REACH_JOINTS)]
+    q = solve_ik(robot, TIP, points[24], REACH, posture_weight=1e-2).q
+    return q[robot.joint_indices(REACH)]
 
 
 def track(robot, goal, *, omega_n=50.0, lag=False, controller=None):
@@ -41,7 +44,7 @@ def track(robot, goal, *, omega_n=50.0, lag=False, controller=None):
     any saturation). Plan and state are compared before mj_step (``lag`` compares after)."""
     m, d = robot.mj_model, robot.mj_data
     robot.reset_home()
-    ctrl = controller or ComputedTorqueController(robot, C.REACH_JOINTS, omega_n=omega_n)
+    ctrl = controller or ComputedTorqueController(robot, REACH, omega_n=omega_n)
     idx = ctrl.driven_idx
     others = np.setdiff1d(np.arange(30), idx)
     y0 = robot.home_q[idx]
@@ -72,7 +75,7 @@ def rms(e: np.ndarray) -> float:
 def test_nominal_tracking_rms_below_1e_4_rad(goal):
     robot = load_robot()
     errors, held, saturated = track(robot, goal)
-    assert np.abs(goal - robot.home_q[robot.joint_indices(C.REACH_JOINTS)]).max() > 1.0
+    assert np.abs(goal - robot.home_q[robot.joint_indices(REACH)]).max() > 1.0
     assert rms(errors) <= 1e-4, rms(errors)
     assert held <= 1e-4
     assert not saturated
@@ -102,7 +105,7 @@ def test_mismatched_armature_and_damping_stays_stable(goal):
 
 def test_torque_saturation_is_reported_and_enforced(goal):
     robot = load_robot()
-    ctrl = ComputedTorqueController(robot, C.REACH_JOINTS)
+    ctrl = ComputedTorqueController(robot, REACH)
     sfe = robot.joint_index("R_SFE")
     limits = ctrl.torque_limits.copy()
     limits[sfe] = 2.0  # a weak shoulder cannot lift the arm

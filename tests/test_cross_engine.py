@@ -9,6 +9,9 @@ import pytest
 
 from cpsim import constants as C
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+
+DB = load_spec("db")
 
 N_STATES = 100
 RTOL = 1e-9
@@ -35,7 +38,7 @@ def states():
         full_m = np.zeros((30, 30))
         mujoco.mj_fullM(m, d, full_m)
         bias = d.qfrc_bias.copy()
-        sites = {s: d.site(s).xpos.copy() for s in C.SITES}
+        sites = {s: d.site(s).xpos.copy() for s in tuple(DB.sites.values())}
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
         grav = d.qfrc_bias.copy()
@@ -94,14 +97,14 @@ def test_world_positions_of_sites(states):
 def test_pelvis_root_pose_is_reapplied():
     robot = load_robot()
     pin.framesForwardKinematics(robot.pin_model, robot.pin_data, robot.home_q)
-    pelvis = robot.pin_data.oMf[robot.pin_model.getFrameId(C.PELVIS)].translation
-    np.testing.assert_allclose(pelvis, robot.mj_data.body(C.PELVIS).xpos, atol=1e-12)
+    pelvis = robot.pin_data.oMf[robot.pin_model.getFrameId(DB.base)].translation
+    np.testing.assert_allclose(pelvis, robot.mj_data.body(DB.base).xpos, atol=1e-12)
     assert pelvis[2] > 0.9
 
 
 def test_scene_with_props_keeps_the_robot_consistent():
     """A scenario's spec with a free ball and a mocap body: addresses, masses, dynamics."""
-    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    spec = mujoco.MjSpec.from_file(str(DB.scene))
     ball = spec.worldbody.add_body(name="ball", pos=[0.6, -0.2, 0.3])
     ball.add_freejoint()
     ball.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0], mass=0.5,

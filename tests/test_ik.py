@@ -5,10 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cpsim import constants as C
 from cpsim.errors import InputError, ModelError
 from cpsim.ik import solve_ik
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+
+DB = load_spec("db")
+REACH, TIP = DB.reach_joints("right"), DB.site("right_fingertip")
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +22,7 @@ def robot():
 def test_reach_targets_grid(robot):
     labels, points = robot.reach_targets()
     assert labels.shape == (25, 2) and points.shape == (25, 3)
-    shoulder = robot.site_position_pin(C.R_SHOULDER, robot.home_q)
+    shoulder = robot.site_position_pin(DB.site("right_shoulder"), robot.home_q)
     np.testing.assert_allclose(points[:, 0], shoulder[0] + 0.65)
     np.testing.assert_allclose(labels[0], (-40, -40))
     np.testing.assert_allclose(labels[4], (40, -40))
@@ -32,23 +35,23 @@ def test_reach_targets_grid(robot):
 
 @pytest.mark.parametrize("posture_weight", [0.0, 1e-2])
 def test_all_25_targets_within_1mm_with_four_joints(robot, posture_weight):
-    idx = robot.joint_indices(C.REACH_JOINTS)
+    idx = robot.joint_indices(REACH)
     others = np.setdiff1d(np.arange(30), idx)
     _, points = robot.reach_targets()
     for p in points:
-        res = solve_ik(robot, C.R_FINGERTIP, p, C.REACH_JOINTS, posture_weight=posture_weight)
+        res = solve_ik(robot, TIP, p, REACH, posture_weight=posture_weight)
         assert res.converged and res.error_m <= 1e-3, (p, res.error_m)
         assert np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper)
         np.testing.assert_array_equal(res.q[others], robot.home_q[others])
         # Independent check in MuJoCo.
         robot.set_state(res.q)
-        assert np.linalg.norm(robot.mj_data.site(C.R_FINGERTIP).xpos - p) <= 1e-3
+        assert np.linalg.norm(robot.mj_data.site(TIP).xpos - p) <= 1e-3
 
 
 def test_limits_are_respected_for_an_unreachable_target(robot):
-    shoulder = robot.site_position_pin(C.R_SHOULDER, robot.home_q)
+    shoulder = robot.site_position_pin(DB.site("right_shoulder"), robot.home_q)
     far = shoulder + np.array([2.0, 0.0, 0.0])
-    res = solve_ik(robot, C.R_FINGERTIP, far, C.REACH_JOINTS)
+    res = solve_ik(robot, TIP, far, REACH)
     assert not res.converged
     assert np.all(res.q >= robot.lower) and np.all(res.q <= robot.upper)
     # Best effort: arm stretched towards it (elbow straight, on its limit).
@@ -58,20 +61,20 @@ def test_limits_are_respected_for_an_unreachable_target(robot):
 
 def test_posture_weight_picks_the_solution_near_the_posture(robot):
     _, points = robot.reach_targets()
-    idx = robot.joint_indices(C.REACH_JOINTS)
+    idx = robot.joint_indices(REACH)
     pref = robot.home_q.copy()
     pref[robot.joint_index("R_HR")] = 0.5
-    res = solve_ik(robot, C.R_FINGERTIP, points[0], C.REACH_JOINTS, posture=pref,
+    res = solve_ik(robot, TIP, points[0], REACH, posture=pref,
                    posture_weight=1e-2)
-    plain = solve_ik(robot, C.R_FINGERTIP, points[0], C.REACH_JOINTS, posture_weight=1e-2)
+    plain = solve_ik(robot, TIP, points[0], REACH, posture_weight=1e-2)
     assert res.error_m <= 1e-4
     assert np.linalg.norm(res.q[idx] - pref[idx]) < np.linalg.norm(plain.q[idx] - pref[idx])
 
 
 def test_errors_name_the_valid_choices(robot):
     with pytest.raises(ModelError, match=r"unknown site 'tip'.*r_fingertip_site"):
-        solve_ik(robot, "tip", [0.5, 0, 1.5], C.REACH_JOINTS)
+        solve_ik(robot, "tip", [0.5, 0, 1.5], REACH)
     with pytest.raises(ModelError, match=r"unknown joint 'R_ELB'"):
-        solve_ik(robot, C.R_FINGERTIP, [0.5, 0, 1.5], ["R_ELB"])
+        solve_ik(robot, TIP, [0.5, 0, 1.5], ["R_ELB"])
     with pytest.raises(InputError, match="target_xyz"):
-        solve_ik(robot, C.R_FINGERTIP, [0.5, np.nan, 1.5], C.REACH_JOINTS)
+        solve_ik(robot, TIP, [0.5, np.nan, 1.5], REACH)

@@ -15,6 +15,10 @@ from cpsim import constants as C
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import ModelError
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+
+DB = load_spec("db")
+REACH, TIP = DB.reach_joints("right"), DB.site("right_fingertip")
 
 #: example-robot-data ships no Python module; its files sit under site-packages/cmeel.prefix.
 HUMAN_URDF = (
@@ -29,7 +33,7 @@ def robot():
 
 
 def _robot_bodies(m: mujoco.MjModel) -> list[int]:
-    root = m.body(C.PELVIS).id
+    root = m.body(DB.base).id
     return [b for b in range(m.nbody) if m.body_rootid[b] == root]
 
 
@@ -53,14 +57,14 @@ def test_scene_runs_one_second_of_control_without_warnings(robot):
 def test_thirty_hinges_with_the_design_names_one_per_body(robot):
     m = robot.mj_model
     assert m.njnt == 30 and m.nq == 30 and m.nv == 30
-    assert tuple(m.joint(i).name for i in range(m.njnt)) == C.JOINTS
+    assert tuple(m.joint(i).name for i in range(m.njnt)) == DB.joints
     assert all(m.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE for i in range(m.njnt))
     assert set(m.body_jntnum.tolist()) == {0, 1}
     assert int(m.body_jntnum.sum()) == 30
     assert np.all(m.jnt_limited == 1)
     np.testing.assert_array_equal(robot.qpos_adr, np.arange(30))
-    assert robot.joint_names == C.JOINTS
-    assert robot.joint_index("R_EB") == C.JOINTS.index("R_EB")
+    assert robot.joint_names == DB.joints
+    assert robot.joint_index("R_EB") == DB.joints.index("R_EB")
     with pytest.raises(ModelError, match=r"unknown joint 'R_ELBOW'.*R_SFE, R_SAA"):
         robot.joint_index("R_ELBOW")
 
@@ -69,7 +73,7 @@ def test_mass_height_and_explicit_inertials(robot):
     m, d = robot.mj_model, robot.mj_data
     bodies = _robot_bodies(m)
     assert abs(m.body_mass[bodies].sum() - 80.0) < 0.5
-    spec = mujoco.MjSpec.from_file(str(C.DB_XML))
+    spec = mujoco.MjSpec.from_file(str(DB.model))
     robot_specs = [b for b in spec.bodies if b.name and b.name != "world"]
     assert len(robot_specs) == len(bodies)
     assert all(b.explicitinertial for b in robot_specs), "every body needs an <inertial>"
@@ -94,65 +98,65 @@ def test_mass_height_and_explicit_inertials(robot):
 def test_actuators_are_torque_motors_with_hydraulic_limits(robot):
     m = robot.mj_model
     assert m.nu == 30
-    for name in C.JOINTS:
+    for name in DB.joints:
         a = m.actuator(name)
         assert m.actuator_trnid[a.id, 0] == m.joint(name).id
         assert a.gear[0] == 1.0 and m.actuator_ctrllimited[a.id]
         assert a.ctrlrange[0] == -a.ctrlrange[1]
-    lim = dict(zip(C.JOINTS, robot.torque_limits, strict=True))
+    lim = dict(zip(DB.joints, robot.torque_limits, strict=True))
     assert lim["R_SFE"] >= 100 and lim["B_TFE"] >= 200 and lim["R_EP"] <= 5
     assert np.all(robot.lower < robot.home_q) and np.all(robot.home_q < robot.upper)
 
 
 def test_sites_bodies_and_no_name_clashes(robot):
     m = robot.mj_model
-    for s in C.SITES:
+    for s in tuple(DB.sites.values()):
         robot.site_id(s)
         robot.frame_id(s)
-    for b in (C.R_HAND, C.L_HAND, C.PELVIS, C.TORSO, C.HEAD, C.R_FOREARM, C.R_UPPER_ARM):
+    for b in DB.bodies.values():
         robot.body_id(b)
     bodies = {m.body(i).name for i in range(m.nbody)}
     sites = {m.site(i).name for i in range(m.nsite)}
     assert not bodies & sites
-    assert not bodies & set(C.JOINTS)
+    assert not bodies & set(DB.joints)
     with pytest.raises(ModelError, match=r"unknown site 'r_palm'.*r_palm_site"):
         robot.site_id("r_palm")
     with pytest.raises(ModelError, match=r"unknown body 'hand'.*r_hand"):
         robot.body_id("hand")
-    for cam in C.PRESET_CAMERAS + (C.R_EYE_CAM, C.L_EYE_CAM):
+    for cam in DB.cameras.values():
         robot.camera_id(cam)
     # Sites are where they should be at home: palm and fingertip below the shoulder.
     d = robot.mj_data
     robot.reset_home()
-    sh, tip = d.site(C.R_SHOULDER).xpos, d.site(C.R_FINGERTIP).xpos
-    assert sh[1] < 0 < d.site(C.L_SHOULDER).xpos[1]
+    sh, tip = d.site(DB.site("right_shoulder")).xpos, d.site(TIP).xpos
+    assert sh[1] < 0 < d.site(DB.site("left_shoulder")).xpos[1]
     assert 0.85 < np.linalg.norm(tip - sh) < 0.92
 
 
 def test_eye_cameras_are_a_stereo_pair_that_moves_with_the_eye_joints(robot):
     d = robot.mj_data
     robot.set_state(robot.home_q)
-    r0, l0 = d.cam(C.R_EYE_CAM).xpos.copy(), d.cam(C.L_EYE_CAM).xpos.copy()
+    r0, l0 = d.cam(DB.camera("right_eye")).xpos.copy(), d.cam(DB.camera("left_eye")).xpos.copy()
     assert abs(np.linalg.norm(r0 - l0) - 0.065) < 0.005
     assert l0[1] > r0[1]  # the left eye is on the left (+y)
     # At zero pan/tilt they look forward (+x): the camera's -z axis.
-    np.testing.assert_allclose(-d.cam(C.R_EYE_CAM).xmat.reshape(3, 3)[:, 2], [1, 0, 0],
+    np.testing.assert_allclose(-d.cam(DB.camera("right_eye")).xmat.reshape(3, 3)[:, 2], [1, 0, 0],
                                atol=1e-12)
     q = robot.home_q.copy()
     q[robot.joint_index("R_EP")] = 0.4  # pan left
     q[robot.joint_index("R_ET")] = 0.3  # tilt up
     robot.set_state(q)
-    look = -d.cam(C.R_EYE_CAM).xmat.reshape(3, 3)[:, 2]
+    look = -d.cam(DB.camera("right_eye")).xmat.reshape(3, 3)[:, 2]
     assert look[1] > 0.3 and look[2] > 0.2
-    np.testing.assert_allclose(-d.cam(C.L_EYE_CAM).xmat.reshape(3, 3)[:, 2], [1, 0, 0],
+    np.testing.assert_allclose(-d.cam(DB.camera("left_eye")).xmat.reshape(3, 3)[:, 2], [1, 0, 0],
                                atol=1e-12)
     # The cameras sit outside the head's geoms (else they would film the inside of the head).
     m = robot.mj_model
     robot.set_state(robot.home_q)
     for g in range(m.ngeom):
         ellipsoid = m.geom_type[g] == mujoco.mjtGeom.mjGEOM_ELLIPSOID
-        if m.geom_bodyid[g] == m.body(C.HEAD).id and ellipsoid:
-            for cam in (C.R_EYE_CAM, C.L_EYE_CAM):
+        if m.geom_bodyid[g] == m.body(DB.body("head")).id and ellipsoid:
+            for cam in (DB.camera("right_eye"), DB.camera("left_eye")):
                 local = d.geom_xmat[g].reshape(3, 3).T @ (d.cam(cam).xpos - d.geom_xpos[g])
                 assert np.sum((local / m.geom_size[g]) ** 2) > 1.0
 
@@ -162,11 +166,11 @@ def test_closeup_camera_frames_the_reaching_grid(robot):
     m, d = robot.mj_model, robot.mj_data
     robot.set_state(robot.home_q)
     _, points = robot.reach_targets()
-    pts = np.vstack([points, d.site(C.R_SHOULDER).xpos])
-    cam = d.cam(C.CAM_CLOSEUP_RIGHT)
+    pts = np.vstack([points, d.site(DB.site("right_shoulder")).xpos])
+    cam = d.cam(DB.camera("closeup"))
     local = (pts - cam.xpos) @ cam.xmat.reshape(3, 3)
     assert np.all(local[:, 2] < 0)  # in front of the camera (it looks along -z)
-    f = 1.0 / np.tan(np.deg2rad(m.cam(C.CAM_CLOSEUP_RIGHT).fovy[0]) / 2)
+    f = 1.0 / np.tan(np.deg2rad(m.cam(DB.camera("closeup")).fovy[0]) / 2)
     u = local[:, 0] / -local[:, 2] * f / (4 / 3)
     v = local[:, 1] / -local[:, 2] * f
     assert np.abs(u).max() < 0.9 and np.abs(v).max() < 0.9
@@ -182,15 +186,15 @@ def test_robot_links_do_not_collide_with_each_other_but_with_a_prop(robot):
     bodies = set(_robot_bodies(m))
     geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies]
     colliding = [g for g in geoms if m.geom_contype[g]]
-    arm = {m.body(n).id for n in (C.R_UPPER_ARM, C.R_FOREARM, C.R_HAND)}
+    arm = {m.body(DB.body(r)).id for r in ("right_upper_arm", "right_forearm", "right_hand")}
     assert {m.geom_bodyid[g] for g in colliding} >= arm
     assert not any(_can_collide(m, a, b) for a in geoms for b in geoms if a < b)
 
     def contacts_with_prop(conaffinity: int) -> int:
-        spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+        spec = mujoco.MjSpec.from_file(str(DB.scene))
         r = load_robot(spec)
         r.set_state(r.home_q)
-        forearm = r.mj_data.body(C.R_FOREARM).xpos.copy()
+        forearm = r.mj_data.body(DB.body("right_forearm")).xpos.copy()
         spec.worldbody.add_geom(
             name="prop", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.05, 0.05],
             pos=forearm + [0.0, 0.0, -0.15], contype=C.PROP_CONTYPE, conaffinity=conaffinity,
@@ -268,7 +272,7 @@ def test_model_variations_change_mujoco_only():
 
 
 def test_compiled_scene_is_one_self_contained_xml_string():
-    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    spec = mujoco.MjSpec.from_file(str(DB.scene))
     model = spec.compile()
     xml = spec.to_xml()
     assert "<include" not in xml and ".stl" not in xml.lower() and ".obj" not in xml.lower()
@@ -284,7 +288,7 @@ def test_dm_control_mjcf_reads_the_robot_and_the_scene(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
     from dm_control import mjcf
 
-    robot_mjcf = mjcf.from_path(str(C.DB_XML))
+    robot_mjcf = mjcf.from_path(str(DB.model))
     assert len(robot_mjcf.find_all("joint")) == 30
-    physics = mjcf.Physics.from_mjcf_model(mjcf.from_path(str(C.SCENE_XML)))
+    physics = mjcf.Physics.from_mjcf_model(mjcf.from_path(str(DB.scene)))
     assert physics.model.nq == 30

@@ -12,13 +12,15 @@ import json
 import numpy as np
 import pytest
 
-from cpsim import constants as C
 from cpsim.cli import main
 from cpsim.errors import InputError
 from cpsim.reaching import dataset as D
 from cpsim.reaching import experiment as E
 from cpsim.reaching.report import build_report
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+
+DB = load_spec("db")
 
 #: Reduced grid: (0,0), (0,-20), (0,20), (-20,0), (20,0), and the corners (-40,-40), (40,40).
 TARGETS = [12, 7, 17, 11, 13, 0, 24]
@@ -54,7 +56,7 @@ def test_dataset_bit_identical_for_a_seed(robot, ds):
 def test_demo_for_target_is_the_dataset_trial(ds):
     t, y, joints = D.demo_for_target((0, 0), rep=1, seed=0)
     tr = next(tr for tr in ds.trials if tr.label_cm == (0.0, 0.0) and tr.rep == 1)
-    assert joints == list(C.REACH_JOINTS)
+    assert joints == list(DB.reach_joints("right"))
     assert np.array_equal(t, tr.t) and np.array_equal(y, tr.y)
     _, y_clean, _ = D.demo_for_target((0, 0), rep=1, seed=0, recorded=False)
     assert np.array_equal(y_clean, tr.y_true)
@@ -100,7 +102,7 @@ def test_dataset_files_round_trip(tmp_path, ds):
         assert np.array_equal(a.y, b.y) and a.label_cm == b.label_cm and a.rep == b.rep
     header = csvp.read_text().splitlines()[0].split(",")
     assert header == ["trial", "target_index", "target_h_cm", "target_v_cm", "target_x_m",
-                      "target_y_m", "target_z_m", "rep", "t_s", *C.REACH_JOINTS]
+                      "target_y_m", "target_z_m", "rep", "t_s", *DB.reach_joints("right")]
     n_rows = len(csvp.read_text().splitlines()) - 1
     assert n_rows == sum(len(tr.t) for tr in ds.trials)
     with pytest.raises(InputError, match="no such dataset file"):

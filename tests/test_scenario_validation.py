@@ -35,7 +35,7 @@ EXPECTED = {
                     "(at line 1, column 5)",
     "unknown_table": "runn: unknown key; allowed: the tables [run], [policy], [coupling], "
                      "[control], [model], [metrics], " + "".join(
-                         f"[{t}], " for t in _addon_tables()) + "[[perturbation]], [expect]",
+                         f"[{t}], " for t in _addon_tables()) + "[robot], [[perturbation]], [expect]",
     "unknown_key": "run.duraton_s: unknown key; allowed: the keys name, description, "
                    "duration_s, control_hz, seed",
     "wrong_type": "run.duration_s: got 'long'; allowed: a number > 0 and <= 600",
@@ -45,7 +45,9 @@ EXPECTED = {
     "unknown_joint": "policy.joints[1]: got 'R_ELBOW'; allowed: a joint of the model: B_TFE, "
                      "B_TAA, B_TR, B_HN, B_HT, B_HR, R_EP, R_ET, L_EP, L_ET, R_SFE, R_SAA, "
                      "R_HR, R_EB, R_WR, R_WFE, R_WAA, L_SFE, L_SAA, L_HR, L_EB, L_WR, L_WFE, "
-                     "L_WAA, R_HFE, R_HAA, R_KFE, L_HFE, L_HAA, L_KFE",
+                     "L_WAA, R_HFE, R_HAA, R_KFE, L_HFE, L_HAA, L_KFE; or a joint role (trunk, "
+                     "neck, eyes, right_arm, left_arm, right_leg, left_leg), optionally [i] or "
+                     "[i:j]",
     "goal_length": "policy.goal: got [0.1, 0.2]; allowed: 4 angles, one per driven joint "
                    "(R_SFE, R_SAA, R_HR, R_EB)",
     "unknown_kind": "perturbation[0].kind: got 'earthquake'; allowed: one of 'hold', "

@@ -10,12 +10,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from cpsim import constants
 from cpsim.cli import main
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
 from cpsim.scenario import load_scenario
 from cpsim.sim import Simulation, load_log, run
 from cpsim.sim.metrics import compute_metrics, path_deviation
+
+DB = load_spec("db")
 
 
 def _driven_q(res):
@@ -151,7 +153,7 @@ def test_model_variations_change_the_robot_only_and_update_derived_constants():
     nominal = load_robot().mj_model
     m = sim.model
     robot = [b for b in range(m.nbody)
-             if m.body_rootid[b] == m.body_rootid[m.body(constants.PELVIS).id]]
+             if m.body_rootid[b] == m.body_rootid[m.body(DB.base).id]]
     box = m.body("cpsim_box_body").id  # the obstacle labelled "box"
     assert box not in robot and m.body_mass[box] > 0
     for b in robot:
@@ -160,7 +162,7 @@ def test_model_variations_change_the_robot_only_and_update_derived_constants():
     # the prop keeps its own mass; mj_setConst recomputed the subtree masses
     spec_mass = mujoco.MjSpec.from_string(sim.robot_xml()).compile().body_mass[box]
     assert m.body_mass[box] == pytest.approx(spec_mass)
-    pelvis = m.body(constants.PELVIS).id
+    pelvis = m.body(DB.base).id
     assert m.body_subtreemass[pelvis] == pytest.approx(m.body_mass[robot].sum())
     dofs = sim.robot.dof_adr
     assert np.allclose(m.dof_armature[dofs], nominal.dof_armature[dofs] + 0.02)

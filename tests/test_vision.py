@@ -12,16 +12,19 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import cpsim.vision  # noqa: E402,F401  (registers [vision])
-from cpsim import constants as C  # noqa: E402
 from cpsim.errors import InputError, ScenarioError  # noqa: E402
 from cpsim.robot import load_robot  # noqa: E402
+from cpsim.robots import load_spec  # noqa: E402
 from cpsim.scenario import scenario_from_dict  # noqa: E402
-from cpsim.vision.addon import BALL_BODY, CAMERAS, EYE_CAM, VisionAddon  # noqa: E402
+from cpsim.vision.addon import BALL_BODY, CAMERAS, VisionAddon  # noqa: E402
 from cpsim.vision.cameras import EyeRenderer, PinholeCamera, camera_at  # noqa: E402
 from cpsim.vision.gaze import look_at  # noqa: E402
 from cpsim.vision.segment import ColourThreshold, detect, hsv  # noqa: E402
 from cpsim.vision.tracker import HELD, LOST, SEARCHING, TRACKING, Tracker  # noqa: E402
 from cpsim.vision.triangulate import triangulate  # noqa: E402
+
+DB = load_spec("db")
+EYE_CAM = {e: DB.camera(f"{e}_eye") for e in CAMERAS}
 
 
 def _cam(pos=(0.0, 0.0, 0.0), yaw=0.0) -> PinholeCamera:
@@ -129,7 +132,7 @@ def test_vision_table_is_validated():
 def eye_scene():
     sc = scenario_from_dict({"vision": {}})
     addon = VisionAddon(sc.extra["vision"], sc)
-    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    spec = mujoco.MjSpec.from_file(str(DB.scene))
     addon.build(spec)
     robot = load_robot(spec)
     renderer = EyeRenderer(robot.mj_model, 320, 240)

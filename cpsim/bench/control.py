@@ -1,9 +1,10 @@
-"""Benchmark: computed-torque control tick on the full 30-DOF model.
+"""Benchmark: computed-torque control tick on the full model of each shipped robot.
 
 Rows (all medians over repeats, each repeat the mean over a block of ticks):
 bare ``mj_step``; ``pin.rnea``; the sum of the two (the floor of any computed-torque loop);
 a control tick = ``ComputedTorqueController.compute`` + ``mj_step``, as a ratio to the bare
-step and to the floor measured in the same run; the real-time factor at 1 kHz.
+step and to the floor measured in the same run; the real-time factor at 1 kHz. The DB's rows
+keep their names; another robot's rows carry its name in brackets (``control tick [g1]``).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from cpsim import constants as C
 from cpsim.controller import ComputedTorqueController
 from cpsim.ik import solve_ik
 from cpsim.robot import load_robot
@@ -40,16 +40,32 @@ def _median_us(fn, n: int, repeats: int) -> float:
 
 
 def run(quick: bool) -> list[dict]:
-    """Measure and return benchmark rows (see cpsim.bench)."""
+    """Measure and return benchmark rows (see cpsim.bench), for every shipped robot."""
+    from cpsim.robots import shipped_robots
+
+    rows = measure("db", quick)
+    for name in shipped_robots():
+        if name != "db":
+            rows += [{**r, "name": f"{r['name']} [{name}]",
+                      **({"ratio_to": f"{r['ratio_to']} [{name}]"} if "ratio_to" in r else {})}
+                     for r in measure(name, quick)]
+    return rows
+
+
+def measure(robot_name: str, quick: bool) -> list[dict]:
+    """The rows of one robot."""
     n, repeats = (500, 3) if quick else (2000, 11)
-    robot = load_robot()
+    robot = load_robot(robot=robot_name)
+    nv = len(robot.joint_names)
+    reach = robot.spec.reach_joints("right")
     m, d = robot.mj_model, robot.mj_data
     qs, vs = _contiguous(robot.qpos_adr), _contiguous(robot.dof_adr)
     cs = _contiguous(robot.actuator_ids)
 
-    idx = robot.joint_indices(C.REACH_JOINTS)
+    idx = robot.joint_indices(reach)
     _, points = robot.reach_targets()
-    goal = solve_ik(robot, C.R_FINGERTIP, points[24], C.REACH_JOINTS, posture_weight=1e-2).q
+    goal = solve_ik(robot, robot.spec.site("right_fingertip"), points[24], reach,
+                    posture_weight=1e-2).q
     # A precomputed minimum-jerk plan (1 kHz, 2 s) so that the tick measures control only.
     steps = 2000
     s = np.linspace(0.0, 1.0, steps)[:, None]
@@ -57,7 +73,7 @@ def run(quick: bool) -> list[dict]:
     plan_y = robot.home_q[idx] + delta * (10 * s**3 - 15 * s**4 + 6 * s**5)
     plan_yd = delta * (30 * s**2 - 60 * s**3 + 30 * s**4) / 2.0
     plan_ydd = delta * (60 * s - 180 * s**2 + 120 * s**3) / 4.0
-    ctrl = ComputedTorqueController(robot, C.REACH_JOINTS)
+    ctrl = ComputedTorqueController(robot, reach)
 
     robot.reset_home()
     d.ctrl[cs] = pin.computeGeneralizedGravity(robot.pin_model, robot.pin_data, robot.home_q)
@@ -67,7 +83,7 @@ def run(quick: bool) -> list[dict]:
             mujoco.mj_step(m, d)
 
     pm, pd = robot.pin_model, robot.pin_data
-    q0, v0, a0 = robot.home_q.copy(), np.full(30, 0.1), np.full(30, 0.2)
+    q0, v0, a0 = robot.home_q.copy(), np.full(nv, 0.1), np.full(nv, 0.2)
 
     def rnea(k: int) -> None:
         for _ in range(k):
@@ -95,7 +111,8 @@ def run(quick: bool) -> list[dict]:
     dt = m.opt.timestep
     return [
         {"section": SECTION, "name": "mj_step", "value": step_us, "unit": "us",
-         "note": "bare physics step, 30-DOF db scene, gravity-compensating constant ctrl"},
+         "note": f"bare physics step, {nv}-DOF {robot_name} scene, gravity-compensating "
+                 "constant ctrl"},
         {"section": SECTION, "name": "pin.rnea", "value": rnea_us, "unit": "us",
          "note": "one call from Python"},
         {"section": SECTION, "name": "rnea+mj_step", "value": floor_us, "unit": "us",

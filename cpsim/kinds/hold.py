@@ -27,7 +27,7 @@ class Hold(Kind):
     kind = "hold"
     summary = "The hand held where it is at onset (a weld to a mocap anchor)."
     fields = {
-        "site": Field("str", "r_palm_site", doc="Site (on the hand) welded in place at onset "
+        "site": Field("str", "right_hand", doc="Site (on the hand) welded in place at onset "
                       "(seed Fig. 2)."),
     }
     colour = "tab:red"

@@ -21,7 +21,7 @@ class Push(Kind):
     kind = "push"
     summary = "A constant world-frame force and torque on a body."
     fields = {
-        "body": Field("str", "r_hand", doc="Body pushed."),
+        "body": Field("str", "right_hand", doc="Body pushed."),
         "force_n": Field("floats", [0.0, 0.0, 0.0], "N", "World-frame force.", length=3),
         "torque_nm": Field("floats", [0.0, 0.0, 0.0], "N m", "World-frame torque.", length=3),
     }

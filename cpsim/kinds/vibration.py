@@ -26,7 +26,7 @@ class Vibration(Kind):
     kind = "vibration"
     summary = "A sinusoidal force on a body."
     fields = {
-        "body": Field("str", "r_hand", doc="Body shaken."),
+        "body": Field("str", "right_hand", doc="Body shaken."),
         "amplitude_n": Field("float", 10.0, "N", "Peak force.", min=0.0, max=1e4,
                              exclusive_min=True),
         "frequency_hz": Field("float", 5.0, "Hz", "Frequency; at most a quarter of the control "

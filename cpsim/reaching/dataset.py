@@ -64,12 +64,15 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import minimize_scalar
 
-from cpsim import constants as C
 from cpsim.errors import InputError
 from cpsim.robot import Robot, load_robot
+from cpsim.robots import load_spec
 
-#: The recorded joints, in column order.
-JOINTS: tuple[str, ...] = C.REACH_JOINTS
+#: The synthetic recording is of the DB's right arm (the seed's robot).
+_DB = load_spec("db")
+#: The recorded joints, in column order (SFE, SAA, HR, EB).
+JOINTS: tuple[str, ...] = _DB.reach_joints("right")
+_TIP, _SHOULDER = _DB.site("right_fingertip"), _DB.site("right_shoulder")
 #: Sampling rate of the recording [Hz] (Sensuit, seed §4.2.1).
 RATE_HZ: float = 100.0
 #: Repetitions per target (seed §4.2.1).
@@ -144,10 +147,10 @@ def arm_geometry(robot: Robot) -> ArmGeometry:
     q = robot.home_q.copy()
     idx = robot.joint_indices(JOINTS)
     q[idx] = 0.0
-    elbow = _joint_pos(robot, "R_EB", q)
-    tip = robot.site_position_pin(C.R_FINGERTIP, q)
+    elbow = _joint_pos(robot, JOINTS[3], q)
+    tip = robot.site_position_pin(_TIP, q)
     fore = float(np.linalg.norm(tip - elbow))
-    shoulder = robot.site_position_pin(C.R_SHOULDER, robot.home_q)
+    shoulder = robot.site_position_pin(_SHOULDER, robot.home_q)
     return ArmGeometry(upper_m=upper, fore_m=fore, shoulder=shoulder,
                        home=robot.home_q[idx].copy(), lower=robot.lower[idx].copy(),
                        upper=robot.upper[idx].copy(), q_home=robot.home_q.copy())
@@ -438,7 +441,7 @@ def check_fk(robot: Robot, trial: Trial, stride: int = 1) -> float:
     worst = 0.0
     for k in range(0, len(trial.t), stride):
         q[idx] = trial.y_true[k]
-        p = robot.site_position_pin(C.R_FINGERTIP, q)
+        p = robot.site_position_pin(_TIP, q)
         worst = max(worst, float(np.linalg.norm(p - trial.hand[k])))
     return worst
 

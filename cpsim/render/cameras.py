@@ -12,18 +12,13 @@ from dataclasses import dataclass
 
 import mujoco
 
-from cpsim import constants
 from cpsim.errors import RenderError
+from cpsim.robots import load_spec
 
-#: CLI camera name -> MJCF camera name.
-NAMED_CAMERAS: dict[str, str] = {
-    "front": constants.CAM_FRONT,
-    "side": constants.CAM_SIDE,
-    "three_quarter": constants.CAM_THREE_QUARTER,
-    "closeup": constants.CAM_CLOSEUP_RIGHT,
-    "left_eye": constants.L_EYE_CAM,
-    "right_eye": constants.R_EYE_CAM,
-}
+#: CLI camera name (a camera role of robot.toml) -> MJCF camera name. The shipped robots' scenes
+#: use the DB's camera names, so one table serves them all.
+NAMED_CAMERAS: dict[str, str] = {role: load_spec("db").camera(role) for role in (
+    "front", "side", "three_quarter", "closeup", "left_eye", "right_eye")}
 #: Spellings accepted besides the names above.
 ALIASES: dict[str, str] = {"three-quarter": "three_quarter", "closeup_right": "closeup",
                            "close-up": "closeup"}

@@ -21,11 +21,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from cpsim import constants
 from cpsim.errors import RenderError
 from cpsim.render import backend
 from cpsim.render.cameras import CameraSpec, make_camera, parse_camera
 from cpsim.render.overlays import Overlays
+from cpsim.robots import load_spec
+from cpsim.robots.build import scene_spec
 
 #: Resolution limits [pixels] (even numbers: H.264 with yuv420p needs them).
 MIN_SIZE_PX = 16
@@ -106,8 +107,8 @@ def replay_model(meta: dict[str, Any], width: int, height: int,
     """The model a run was simulated with (from ``meta["scene_xml"]``), set up for rendering."""
     xml = meta.get("scene_xml")
     try:
-        model = (mujoco.MjModel.from_xml_string(xml) if xml else
-                 mujoco.MjModel.from_xml_path(str(constants.SCENE_XML)))
+        model = (mujoco.MjModel.from_xml_string(xml) if xml else scene_spec(
+            load_spec(meta.get("robot") or "db")).compile())
     except ValueError as e:
         raise RenderError(f"the log's scene does not compile: {str(e).splitlines()[0]}") from None
     vis = model.vis
@@ -154,9 +155,11 @@ class FrameRenderer:
         self.spec = camera if isinstance(camera, CameraSpec) else parse_camera(camera)
         self.model = m = replay_model(self.meta, width, height, settings)
         self.data = mujoco.MjData(m)
-        if m.nkey and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, constants.HOME_KEY) >= 0:
-            mujoco.mj_resetDataKeyframe(m, self.data, m.key(constants.HOME_KEY).id)
-        joints = self.meta.get("joints") or list(constants.JOINTS)
+        robot = load_spec(self.meta.get("robot") or "db")
+        key = robot.home_key
+        if key and m.nkey and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, key) >= 0:
+            mujoco.mj_resetDataKeyframe(m, self.data, m.key(key).id)
+        joints = self.meta.get("joints") or list(robot.joints)
         try:
             self.qpos_adr = np.array([int(m.joint(j).qposadr[0]) for j in joints])
             self.dof_adr = np.array([int(m.joint(j).dofadr[0]) for j in joints])

@@ -18,8 +18,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from cpsim import constants
 from cpsim.kinds import KINDS
+from cpsim.robots import load_spec
 
 #: A geom is ghosted when its planned pose is this far from the actual one [m] (centre offset
 #: plus bounding radius times the rotation difference).
@@ -111,7 +111,8 @@ class Overlays:
                         for p in self.perts}
         self._sites = {p["label"]: _id(model, mujoco.mjtObj.mjOBJ_SITE, p.get("site"))
                        for p in self.perts}
-        hand = meta.get("hand_site") or constants.R_FINGERTIP
+        hand = meta.get("hand_site") or load_spec(meta.get("robot") or "db").site(
+            "right_fingertip")
         self.hand_site = _id(model, mujoco.mjtObj.mjOBJ_SITE, hand)
         self.target = None if meta.get("target_xyz") is None else np.array(meta["target_xyz"])
         self.switches = [(p["start_s"], np.array(xyz)) for i, p in enumerate(self.perts)

@@ -12,9 +12,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from cpsim import constants
+from cpsim.robots import load_spec
 
-#: Joint change of the synthetic reach [rad] on R_SFE, R_SAA, R_HR, R_EB.
+#: Joint change of the synthetic reach [rad] on the DB's reaching joints (SFE, SAA, HR, EB).
 REACH_DELTA_RAD = np.array([-1.2, 0.3, 0.2, 1.0])
 
 
@@ -22,13 +22,14 @@ def synthetic_result(duration_s: float = 1.0, dt: float = 0.01, lag_s: float = 0
                      name: str = "synthetic", coupling: bool = True,
                      perturbations: list[dict[str, Any]] | None = None) -> Any:
     """A RunResult-like object with ``log`` and ``meta`` as the runner writes them."""
-    model = mujoco.MjModel.from_xml_path(str(constants.SCENE_XML))
+    db = load_spec("db")
+    model = mujoco.MjModel.from_xml_path(str(db.scene))
     data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key(constants.HOME_KEY).id)
-    adr = np.array([int(model.joint(j).qposadr[0]) for j in constants.JOINTS])
+    mujoco.mj_resetDataKeyframe(model, data, model.key(db.home_key).id)
+    adr = np.array([int(model.joint(j).qposadr[0]) for j in db.joints])
     home = data.qpos[adr].copy()
-    driven = list(constants.REACH_JOINTS)
-    di = np.array([constants.JOINTS.index(j) for j in driven])
+    driven = list(db.reach_joints("right"))
+    di = np.array([db.joints.index(j) for j in driven])
     t = np.arange(int(round(duration_s / dt)) + 1) * dt
 
     def minjerk(tt: np.ndarray) -> np.ndarray:
@@ -51,9 +52,10 @@ def synthetic_result(duration_s: float = 1.0, dt: float = 0.01, lag_s: float = 0
            "contact_force": np.zeros(len(t))}
     data.qpos[adr] = q[-1]
     mujoco.mj_kinematics(model, data)
-    target = data.site(constants.R_FINGERTIP).xpos.tolist()
-    meta = {"name": name, "coupling": coupling, "joints": list(constants.JOINTS),
+    tip = db.site("right_fingertip")
+    target = data.site(tip).xpos.tolist()
+    meta = {"name": name, "coupling": coupling, "joints": list(db.joints),
             "driven": driven, "dt": dt, "perturbations": perts, "target_xyz": target,
-            "switch_targets": {}, "hand_site": constants.R_FINGERTIP, "diverged": False,
+            "switch_targets": {}, "hand_site": tip, "diverged": False,
             "scene_xml": None}
     return SimpleNamespace(log=log, meta=meta, metrics={})

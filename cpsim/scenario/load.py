@@ -6,7 +6,6 @@ Every error is a :class:`~cpsim.errors.ScenarioError` whose message is one line:
 
 from __future__ import annotations
 
-import functools
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -17,11 +16,13 @@ from typing import Any
 from cpsim.errors import ScenarioError
 from cpsim.kinds import KINDS, Checks
 from cpsim.scenario.schema import (
+    EXTRA_ROLES,
     EXTRA_TABLES,
     METRIC_DIRECTIONS,
     PERTURBATION_COMMON,
     PERTURBATION_KINDS,
     REQUIRED,
+    ROBOT,
     TABLES,
     Field,
 )
@@ -213,33 +214,66 @@ def apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any], source: s
             raise ScenarioError(f"{source}: {key}: {'.'.join(parts[:-1])} is not a table")
 
 
-def _reach_joints(arm: str) -> tuple[str, ...]:
-    from cpsim import constants
+def model_names(robot: str = "db") -> dict[str, tuple[str, ...]]:
+    """Names of the joints, bodies and sites of a robot and its scene, for validation.
 
-    return tuple(("L_" + j[2:]) if arm == "left" else j for j in constants.REACH_JOINTS)
-
-
-@functools.lru_cache(maxsize=1)
-def model_names() -> dict[str, tuple[str, ...]]:
-    """Names of the joints, bodies and sites of the robot and its scene, for validation.
-
-    Read from the MJCF files as XML (every name there is an explicit attribute), so that
-    validating a scenario needs no physics engine.
+    Read from the model files as XML (robot.toml, MJCF, URDF), so that validating a scenario
+    needs no physics engine.
     """
-    from xml.etree import ElementTree
+    from cpsim.robots import load_spec
 
-    from cpsim import constants
-
-    found: dict[str, list[str]] = {"body": ["world"], "site": []}  # MuJoCo names <worldbody>
-    for path in (constants.DB_XML, constants.SCENE_XML):
-        for el in ElementTree.parse(path).iter():
-            if el.tag in found and el.get("name"):
-                found[el.tag].append(el.get("name"))
-    return {"joint": tuple(constants.JOINTS), "body": tuple(found["body"]),
-            "site": tuple(found["site"])}
+    return load_spec(robot).names()
 
 
-_NAMES_CACHE: dict[str, tuple[str, ...]] | None = None
+#: Fields of a perturbation kind that hold names of the robot, by what they name: their values
+#: may be roles (``right_hand``, ``right_arm[0]``), resolved to the robot's own names here.
+NAME_FIELDS = {"site": "site", "body": "body", "joint": "joint", "joints": "joint"}
+
+
+def _robot_of(raw: dict[str, Any], source: str) -> Any:
+    """The scenario's robot spec ([robot] name, a shipped robot or a robot folder)."""
+    from cpsim.errors import ModelError
+    from cpsim.robots import DEFAULT_ROBOT, load_spec
+
+    table = raw.get("robot", {})
+    chk = _Checker(source, None)
+    table = chk.table("robot", table, ROBOT)
+    name = table["name"] or DEFAULT_ROBOT
+    try:
+        return load_spec(name)
+    except ModelError as e:
+        raise ScenarioError(f"{source}: robot.name: {e}") from None
+
+
+def _resolve_joints(chk: _Checker, robot: Any, key: str, refs: Sequence[str]) -> list[str]:
+    """Joint refs (roles, slices of roles or the robot's names) to the robot's joint names."""
+    from cpsim.errors import ModelError
+
+    out: list[str] = []
+    for i, ref in enumerate(refs):
+        try:
+            out += robot.joints_of(ref, key=f"{key}[{i}]")
+        except ModelError as e:
+            raise ScenarioError(f"{chk.source}: {e}") from None
+    if len(set(out)) != len(out):
+        raise chk.fail(key, list(refs), "joints without repeats (after expanding roles: "
+                       f"{', '.join(out)})")
+    return out
+
+
+def _resolve_name(chk: _Checker, robot: Any, key: str, what: str, ref: str) -> str:
+    from cpsim.errors import ModelError
+
+    try:
+        if what == "joint":
+            joints = robot.joints_of(ref, key=key)
+            if len(joints) != 1:
+                raise chk.fail(key, ref, "one joint (a role selects several: "
+                               f"{', '.join(joints)})")
+            return joints[0]
+        return robot.resolve(what, ref, key=key)
+    except ModelError as e:
+        raise ScenarioError(f"{chk.source}: {e}") from None
 
 
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None, *,
@@ -275,7 +309,6 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
                        overrides: Mapping[str, Any] | None = None,
                        check_names: bool = True) -> Scenario:
     """Validate an already parsed scenario table (``load_scenario`` without the file)."""
-    global _NAMES_CACHE
     import copy
 
     from cpsim.addons import load_addons
@@ -284,14 +317,14 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     raw = copy.deepcopy(raw)
     if overrides:
         apply_overrides(raw, overrides, source)
-    if check_names and _NAMES_CACHE is None:
-        _NAMES_CACHE = model_names()
-    chk = _Checker(source, _NAMES_CACHE if check_names else None)
-    allowed_top = (*TABLES, *EXTRA_TABLES, "perturbation", "expect")
+    robot = _robot_of(raw, source)
+    chk = _Checker(source, robot.names() if check_names else None)
+    allowed_top = (*TABLES, *EXTRA_TABLES, "robot", "perturbation", "expect")
     for key in raw:
         if key not in allowed_top:
             raise chk.unknown(key, "the tables " + ", ".join(
-                f"[{t}]" for t in (*TABLES, *EXTRA_TABLES)) + ", [[perturbation]], [expect]")
+                f"[{t}]" for t in (*TABLES, *EXTRA_TABLES, "robot"))
+                + ", [[perturbation]], [expect]")
     tables = {name: chk.table(name, raw.get(name, {}), fields) for name, fields in TABLES.items()}
     run, policy = tables["run"], tables["policy"]
     run["name"] = run["name"] or default_name
@@ -326,7 +359,13 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
             raise chk.fail("policy.target", policy["target"],
                            "two grid coordinates from -40, -20, 0, 20, 40 (cm)")
     if policy["joints"] is None:
-        policy["joints"] = [j for arm in policy["arms"] for j in _reach_joints(arm)]
+        for arm in policy["arms"]:
+            if f"{arm}_arm" not in robot.roles:
+                raise chk.fail("policy.arms", policy["arms"], f"arms of robot {robot.name} "
+                               f"(it has no {arm}_arm role)")
+        policy["joints"] = [j for arm in policy["arms"] for j in robot.reach_joints(arm)]
+    else:
+        policy["joints"] = _resolve_joints(chk, robot, "policy.joints", policy["joints"])
     if policy["demo"] == "human" and (policy["source"] != "reach" or any(
             arm != "right" for arm in policy["arms"])):
         raise chk.fail("policy.demo", "human", 'a human-like demo only for source = "reach" '
@@ -342,14 +381,20 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
                        f"({', '.join(policy['joints'])})")
 
     perts = _perturbations(chk, raw.get("perturbation", []), run["duration_s"],
-                           policy["joints"])
+                           policy["joints"], robot)
     expect = _expectations(chk, raw.get("expect", {}))
     extra = {name: chk.table(name, raw[name], fields) for name, fields in EXTRA_TABLES.items()
              if name in raw}
+    for name in extra:
+        for role in EXTRA_ROLES.get(name, ()):
+            if not robot.has_role(role):
+                raise ScenarioError(f"{source}: [{name}]: robot {robot.name} has no "
+                                    f"{role!r} role, which [{name}] needs")
     return Scenario(run=run, policy=policy, coupling=tables["coupling"],
                     control=tables["control"], model=tables["model"],
                     metrics=tables["metrics"], perturbations=tuple(perts), expect=expect,
-                    source=source, extra=extra)
+                    source=source, extra=extra, robot={"name": robot.name,
+                                                       "folder": str(robot.folder)})
 
 
 class _KindChecks(Checks):
@@ -369,7 +414,7 @@ class _KindChecks(Checks):
 
 
 def _perturbations(chk: _Checker, raw: Any, duration: float,
-                   joints: Sequence[str]) -> list[Perturbation]:
+                   joints: Sequence[str], robot: Any) -> list[Perturbation]:
     if not isinstance(raw, list):
         raise chk.fail("perturbation", raw, "an array of tables, written [[perturbation]]")
     out: list[Perturbation] = []
@@ -388,6 +433,12 @@ def _perturbations(chk: _Checker, raw: Any, duration: float,
             raise chk.fail(f"{key}.start_s", start, f"a time before the end of the run "
                            f"({duration:g} s)")
         cls = KINDS[kind]
+        for fname, what in NAME_FIELDS.items():
+            if fname in PERTURBATION_KINDS[kind] and p.get(fname) is not None:
+                if isinstance(p[fname], list):
+                    p[fname] = _resolve_joints(chk, robot, f"{key}.{fname}", p[fname])
+                else:
+                    p[fname] = _resolve_name(chk, robot, f"{key}.{fname}", what, p[fname])
         if cls.instantaneous:
             if stop is not None:
                 raise chk.fail(f"{key}.stop_s", stop, "nothing: a " + kind.replace("_", " ")

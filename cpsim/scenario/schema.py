@@ -81,6 +81,13 @@ METRICS = {
                           "this close to it.", min=0.0, exclusive_min=True),
 }
 
+ROBOT = {
+    "name": Field("str", "db", doc="The robot: a shipped robot's name (`cpsim robot list`) or "
+                  "a robot folder (docs/robots.md); `--robot` on the command line overrides "
+                  "it. Joints, bodies and sites may be named by role (e.g. `right_arm[0:4]`, "
+                  "`right_hand`) or by the robot's own names."),
+}
+
 # Perturbations: keys common to every kind, then each kind's own (from the registry of kinds,
 # cpsim.kinds: a kind's module owns its fields).
 PERTURBATION_COMMON = {
@@ -104,6 +111,9 @@ TABLES: dict[str, dict[str, Field]] = {
 #: Optional tables: present only when a scenario uses the part (runner addons, see
 #: ``cpsim.sim.addons.Addon``). A module that adds one registers its fields here.
 EXTRA_TABLES: dict[str, dict[str, Field]] = {}
+#: Roles of the robot an optional table needs (e.g. [vision] needs the eyes): a scenario on a
+#: robot without them is refused with one line naming the role.
+EXTRA_ROLES: dict[str, tuple[str, ...]] = {}
 
 #: Metrics that [expect] may bound and golden files keep, with the direction in which they
 #: get better ("equal": neither; "effect": a perturbation's intended effect, e.g. the delay of

@@ -39,6 +39,8 @@ class Scenario:
     source: str = "<scenario>"
     #: Validated tables of optional parts (``schema.EXTRA_TABLES``), e.g. ``vision``.
     extra: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: The robot: its name and folder (cpsim.robots.load_spec reads it).
+    robot: dict[str, Any] = field(default_factory=lambda: {"name": "db"})
 
     @property
     def name(self) -> str:
@@ -49,4 +51,5 @@ class Scenario:
         return {"run": self.run, "policy": self.policy, "coupling": self.coupling,
                 "control": self.control, "model": self.model, "metrics": self.metrics,
                 "perturbation": [p.as_dict() for p in self.perturbations],
-                "expect": self.expect, "source": self.source, **self.extra}
+                "expect": self.expect, "source": self.source, "robot": self.robot,
+                **self.extra}

@@ -22,13 +22,14 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from cpsim import constants
 from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import InputError
 from cpsim.kinds import Kind, SensorFault, make
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
+from cpsim.robots import load_spec
+from cpsim.robots.build import scene_spec
 from cpsim.scenario.types import Scenario
 from cpsim.sim.addons import addon_class
 from cpsim.sim.context import HookContext
@@ -78,7 +79,8 @@ class Simulation:
         self.coupling = scenario.coupling["enabled"] if coupling is None else coupling
         self.rng = np.random.default_rng(self.seed)
 
-        spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
+        robot_spec = load_spec(scenario.robot.get("folder") or scenario.robot["name"])
+        spec = scene_spec(robot_spec)
         self.kinds = [make(p) for p in scenario.perturbations]
         for kind in self.kinds:
             kind.build(spec)
@@ -88,7 +90,7 @@ class Simulation:
             addon.build(spec)
         mv = scenario.model
         # Model mismatch in MuJoCo only, on the robot's bodies and joints (not the props).
-        self.robot: Robot = load_robot(spec, mass_scale=mv["mass_scale"],
+        self.robot: Robot = load_robot(spec, robot=robot_spec, mass_scale=mv["mass_scale"],
                                        added_armature=mv["armature"],
                                        damping_scale=mv["damping_scale"])
         self.spec = spec
@@ -112,22 +114,22 @@ class Simulation:
             zeta=scenario.control["zeta"], posture=self.posture)
         self.controller.torque_limits = self.robot.torque_limits * scenario.model["torque_scale"]
         self.model.actuator_ctrlrange[:] *= scenario.model["torque_scale"]
-        self.strength = np.ones(len(constants.JOINTS))
+        self.joints = self.robot.joint_names
+        self.strength = np.ones(len(self.joints))
         self.sensor: SensorFault | None = None
         self.last_fed: np.ndarray | None = None
         #: What the perturbations' hooks see of this simulation.
         self.ctx = HookContext(self)
         #: Active perturbations with a per-tick hook.
         self._ticking: list[Kind] = []
-        self.log_q = self.log_qd = np.zeros((0, len(constants.JOINTS)))
+        self.log_q = self.log_qd = np.zeros((0, len(self.joints)))
 
         # Actuator i drives joint act_joint[i] with gear act_gear[i].
-        jnt_to_idx = {self.model.joint(n).id: i for i, n in enumerate(constants.JOINTS)}
+        jnt_to_idx = {self.model.joint(n).id: i for i, n in enumerate(self.joints)}
         self.act_joint = np.array([jnt_to_idx[j] for j in self.model.actuator_trnid[:, 0]])
         self.act_gear = self.model.actuator_gear[:, 0].copy()
 
-        key = self.model.key(constants.HOME_KEY).id
-        mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        self.robot.reset_home()
         self.data.qpos[self.robot.qpos_adr] = self.posture
         mujoco.mj_forward(self.model, self.data)
         self.policy.reset(start=self.posture[self.driven_idx], goal=self.goal)
@@ -172,7 +174,7 @@ class Simulation:
     def _kernels_apply(self) -> bool:
         """The fused path needs the numba policy backend, a known policy kind and joints whose
         qpos / dof addresses are contiguous (true of the db model: views, no copies)."""
-        nj = len(constants.JOINTS)
+        nj = len(self.joints)
         qa, da = self.robot.qpos_adr, self.robot.dof_adr
         return (self.use_kernels and self.policy.backend == "numba"
                 and self.policy.kind in ("cp2001", "dmp")
@@ -216,13 +218,14 @@ class Simulation:
         infos = [k.info() for k in self.kinds]
         meta = {
             "scenario": self.scenario.as_dict(), "name": self.scenario.name,
-            "seed": self.seed, "coupling": self.coupling, "joints": list(constants.JOINTS),
+            "seed": self.seed, "coupling": self.coupling, "joints": list(self.joints),
             "driven": self.driven, "dt": self.dt,
             "perturbations": infos,
             "target_xyz": None if self.target_xyz is None else list(self.target_xyz),
             "switch_targets": {str(i): info["resolved_target_xyz"]
                                for i, info in enumerate(infos) if "resolved_target_xyz" in info},
-            "hand_site": constants.R_FINGERTIP,
+            "hand_site": self.robot.spec.site("right_fingertip"),
+            "robot": self.robot.spec.name,
             "diverged": diverged_at is not None,
             "diverged_at_s": None if diverged_at is None else diverged_at * self.dt,
             "diverged_cause": None if diverged_at is None else self._cause(code, texts),
@@ -281,7 +284,7 @@ class Simulation:
         stride = max(1, int(round(HAND_SAMPLE_S / self.dt)))
         ks = np.unique(np.r_[np.arange(0, n, stride), n - 1]) if n else np.zeros(0, int)
         m, d = self.model, mujoco.MjData(self.model)
-        site = m.site(constants.R_FINGERTIP).id
+        site = m.site(self.robot.spec.site("right_fingertip")).id
         qadr, didx = self.robot.qpos_adr, self.driven_idx
         hand, nominal = np.empty((ks.size, 3)), np.empty((ks.size, 3))
         qn = self.posture.copy()
@@ -317,7 +320,7 @@ class Simulation:
                         progress: Callable[[float], None] | None
                         ) -> tuple[dict, int | None, int]:
         """The loop in plain numpy: the specification the fused path is tested against."""
-        nj, nd = len(constants.JOINTS), len(self.driven)
+        nj, nd = len(self.joints), len(self.driven)
         m, d = self.model, self.data
         qadr, dadr, didx = self.robot.qpos_adr, self.robot.dof_adr, self.driven_idx
         log_q = self.log_q = np.zeros((n, nj))
@@ -393,7 +396,7 @@ class Simulation:
         Ticks with Python hooks (a perturbation's onset or end, an addon, a sensor fault) split
         sensing from the policy step so the hooks run in between, in the documented order.
         """
-        nj, nd = len(constants.JOINTS), len(self.driven)
+        nj, nd = len(self.joints), len(self.driven)
         m, d = self.model, self.data
         nmoc, nu = m.nmocap, m.nu
         widths = (nj, nj, nd, nd, nd, nd, nd, nd, nd, nj, nj, 1, 3 * nmoc)

@@ -41,10 +41,10 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from cpsim import constants
 from cpsim.errors import InputError, ScenarioError
 from cpsim.ik import solve_ik
 from cpsim.policy_setup import IK_TOL_M, ik_goal
+from cpsim.robots import load_spec
 from cpsim.sim import ADDONS, Addon
 from cpsim.vision import schema as _schema  # noqa: F401  (registers [vision])
 from cpsim.vision.cameras import EyeRenderer, camera_at
@@ -64,8 +64,6 @@ BALL_GEOM = "vision_ball_geom"
 #: that camera is covered, in its own geom group (hidden in every other view).
 PATCH_GEOM = {"right": "vision_r_eye_patch", "left": "vision_l_eye_patch"}
 PATCH_GROUP = {"right": 4, "left": 5}
-EYE_BODY = {"right": "r_eye", "left": "l_eye"}
-EYE_CAM = {"right": constants.R_EYE_CAM, "left": constants.L_EYE_CAM}
 CAMERAS = ("right", "left")
 #: The ball's colour (RGB): orange, hue about 25 deg.
 BALL_RGBA = (1.0, 0.45, 0.05, 1.0)
@@ -80,6 +78,11 @@ class VisionAddon(Addon):
     """Stereo colour tracking of an orange ball sets the reach's goal (seed §4.2.5)."""
 
     def __init__(self, table: dict[str, Any], scenario: Scenario):
+        robot = load_spec(scenario.robot.get("folder") or scenario.robot["name"])
+        #: The eye cameras and the eyeballs carrying them (robot.toml roles).
+        self.eye_cam = {e: robot.camera(f"{e}_eye") for e in CAMERAS}
+        self.eye_body = {e: robot.body(f"{e}_eye") for e in CAMERAS}
+        self.fingertip = robot.site("right_fingertip")
         super().__init__(table, scenario)
         src, v = scenario.source, table
         if v["move_at_s"] is not None:
@@ -121,7 +124,7 @@ class VisionAddon(Addon):
         for eye in CAMERAS:
             # 5 cm in front of the camera (beyond the near clipping plane), large enough to
             # fill the eye's whole field of view.
-            spec.body(EYE_BODY[eye]).add_geom(
+            spec.body(self.eye_body[eye]).add_geom(
                 name=PATCH_GEOM[eye], type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.002, 0.08, 0.08],
                 pos=[0.066, 0, 0], rgba=[0.12, 0.12, 0.12, 1], contype=0, conaffinity=0,
                 group=PATCH_GROUP[eye], density=0.0)
@@ -132,7 +135,7 @@ class VisionAddon(Addon):
         self.dt = sim.dt
         self.mocap = int(m.body(BALL_BODY).mocapid[0])
         self.ball_body = m.body(BALL_BODY).id
-        self.cam = {e: m.camera(EYE_CAM[e]).id for e in CAMERAS}
+        self.cam = {e: m.camera(self.eye_cam[e]).id for e in CAMERAS}
         self.w, self.h = v["width"], v["height"]
         self.f_px = {e: camera_at(m, d, self.cam[e], self.w, self.h).f_px for e in CAMERAS}
 
@@ -167,7 +170,7 @@ class VisionAddon(Addon):
         self.missed = {e: 0 for e in CAMERAS}
         self.hand_frames = 0
         self.area_gain: dict[str, float | None] = {e: None for e in CAMERAS}
-        self.tip = m.site(constants.R_FINGERTIP).id
+        self.tip = m.site(self.fingertip).id
 
         n = sim.n_ticks
         self.frame_period_s = 1.0 / v["camera_hz"]
@@ -376,7 +379,7 @@ class VisionAddon(Addon):
         q0 = sim.robot.home_q.copy()
         if self.goal_xyz is not None:
             q0[sim.driven_idx] = sim.goal
-        res = solve_ik(sim.robot, constants.R_FINGERTIP, xyz, sim.driven, q0=q0)
+        res = solve_ik(sim.robot, self.fingertip, xyz, sim.driven, q0=q0)
         if res.error_m > IK_TOL_M:
             return None
         return res.q[sim.driven_idx].copy()
@@ -399,7 +402,7 @@ class VisionAddon(Addon):
         dk.qpos[sim.robot.qpos_adr] = q_end
         dk.mocap_pos[:] = sim.data.mocap_pos
         mujoco.mj_kinematics(sim.model, dk)
-        tip = dk.site_xpos[sim.model.site(constants.R_FINGERTIP).id]
+        tip = dk.site_xpos[sim.model.site(self.fingertip).id]
         ball_end = result.log["vision_ball"][-1]
         lost = sum(1 for f in self.frames if not f[3]) - self.hand_frames
         return {
@@ -428,7 +431,8 @@ class VisionAddon(Addon):
     def info(self) -> dict[str, Any]:
         v = self.table
         return {"vision": {"ball_body": BALL_BODY, "ball_radius_m": v["ball_radius_m"],
-                           "cameras": dict(EYE_CAM), "width": v["width"], "height": v["height"],
+                           "cameras": dict(self.eye_cam), "width": v["width"],
+                           "height": v["height"],
                            "camera_hz": v["camera_hz"], "patch_groups": dict(PATCH_GROUP),
                            "status_names": {str(k): s for k, s in STATUS_NAMES.items()}}}
 

@@ -34,10 +34,14 @@ class GazeController:
     neck_speed: float = 1.0
 
     def __post_init__(self) -> None:
-        ix = self.robot.joint_index
-        self.pan = {"right": ix("R_EP"), "left": ix("L_EP")}
-        self.tilt = {"right": ix("R_ET"), "left": ix("L_ET")}
-        self.nod, self.roll, self.yaw = ix("B_HN"), ix("B_HT"), ix("B_HR")
+        ix, spec = self.robot.joint_index, self.robot.spec
+        # robot.toml roles: eyes = (right pan, right tilt, left pan, left tilt), neck = (nod,
+        # tilt, rotation).
+        r_pan, r_tilt, l_pan, l_tilt = spec.joints_of("eyes")
+        nod, roll, yaw = spec.joints_of("neck")
+        self.pan = {"right": ix(r_pan), "left": ix(l_pan)}
+        self.tilt = {"right": ix(r_tilt), "left": ix(l_tilt)}
+        self.nod, self.roll, self.yaw = ix(nod), ix(roll), ix(yaw)
         self.eyes = np.array([*self.pan.values(), *self.tilt.values()])
         self.neck = np.array([self.nod, self.yaw])
         self.lower, self.upper = self.robot.lower, self.robot.upper

@@ -6,7 +6,7 @@ can validate a [vision] table without MuJoCo rendering.
 
 from __future__ import annotations
 
-from cpsim.scenario.schema import EXTRA_TABLES, METRIC_DIRECTIONS, Field
+from cpsim.scenario.schema import EXTRA_ROLES, EXTRA_TABLES, METRIC_DIRECTIONS, Field
 
 VISION: dict[str, Field] = {
     "ball_xyz_m": Field("floats", None, "m", "Ball centre, world frame (default: a seeded "
@@ -63,6 +63,8 @@ VISION: dict[str, Field] = {
 }
 
 EXTRA_TABLES["vision"] = VISION
+#: The gaze needs the eyes (pan/tilt per eye) and the neck; the stereo pair, the eye cameras.
+EXTRA_ROLES["vision"] = ("eyes", "neck", "right_eye", "left_eye")
 
 #: Vision metrics that golden files and [expect] may bound (all better when lower).
 VISION_METRICS: tuple[str, ...] = ("ball_estimate_error_m", "ball_estimate_rms_m",

@@ -1,0 +1,124 @@
+"""From a :class:`RobotSpec` to the two engines' models: the MuJoCo scene and Pinocchio.
+
+An MJCF robot (the DB): MuJoCo reads ``scene.xml`` (which includes the robot), Pinocchio reads
+the robot's MJCF; the root pose that Pinocchio's MJCF parser drops is re-applied.
+
+A URDF robot (the G1): MuJoCo compiles the URDF (fixed links kept as bodies), the loader adds
+the sites of ``[add_sites]``, a torque motor on every hinge (limits from the URDF's effort
+limits, or ``[torque_limits]``), puts its geoms on the robot's contact bit and attaches it to
+``scene.xml`` at ``base_pos``; Pinocchio loads the same URDF (joint order and dynamics agree,
+/work/shared/DESIGN.md "Robots beyond the DB") and gets the same sites as frames.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import warnings
+from collections.abc import Iterator
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from cpsim.constants import CONTACT_BIT_ROBOT
+from cpsim.errors import ModelError
+from cpsim.robots import model_files
+from cpsim.robots.spec import RobotSpec
+
+
+@contextlib.contextmanager
+def _quiet_attach() -> Iterator[None]:
+    """Attaching the robot with an empty prefix (so its names stay its own) makes MuJoCo warn
+    that the model might not save; it saves (to_xml) and compiles as one model."""
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: None)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def urdf_effort_limits(spec: RobotSpec) -> dict[str, float]:
+    return {j["name"]: j["effort"] for j in model_files.urdf_joints(spec.model)
+            if j["effort"] is not None and j["effort"] > 0}
+
+
+def _robot_from_urdf(spec: RobotSpec) -> mujoco.MjSpec:
+    try:
+        robot = mujoco.MjSpec.from_string(model_files.urdf_for_mujoco(spec.model))
+    except ValueError as e:
+        raise ModelError(f"{spec.model}: MuJoCo cannot compile it: {str(e).strip()}") from None
+    for g in robot.geoms:
+        g.contype, g.conaffinity = CONTACT_BIT_ROBOT, 0
+    for s in spec.added_sites:
+        robot.body(s.body).add_site(name=s.name, pos=list(s.pos), size=[0.01, 0.01, 0.01],
+                                    group=3)
+    effort = urdf_effort_limits(spec)
+    for j in spec.joints:
+        lim = spec.torque_limits.get(j, effort.get(j))
+        if lim is None:
+            raise ModelError(f"{spec.folder / 'robot.toml'}: torque_limits.{j}: missing; "
+                             "allowed: a limit [N m] (the URDF gives no effort limit)")
+        act = robot.add_actuator(name=j, target=j, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.gear[0] = 1.0
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-lim, lim]
+        if j in spec.armature:
+            robot.joint(j).armature = spec.armature[j]
+    return robot
+
+
+def scene_spec(spec: RobotSpec) -> mujoco.MjSpec:
+    """A fresh MjSpec of the robot in its scene (a scenario may add props before compiling)."""
+    if spec.source == "mjcf":
+        return mujoco.MjSpec.from_file(str(spec.scene))
+    scene = mujoco.MjSpec.from_file(str(spec.scene))
+    robot = _robot_from_urdf(spec)
+    frame = scene.worldbody.add_frame(pos=list(spec.base_pos))
+    with _quiet_attach():
+        frame.attach_body(robot.body(spec.base), "", "")
+        for a in robot.actuators:  # actuators are not carried by attach_body
+            new = scene.add_actuator(name=a.name, target=a.target, trntype=a.trntype)
+            new.gear, new.ctrllimited, new.ctrlrange = a.gear, a.ctrllimited, a.ctrlrange
+    return scene
+
+
+def build_pinocchio(spec: RobotSpec, mj_model: mujoco.MjModel) -> pin.Model:
+    """Pinocchio model of the robot, consistent with ``mj_model`` (root pose, gravity, sites)."""
+    if spec.source == "mjcf":
+        model = pin.buildModelFromMJCF(str(spec.model))
+    else:
+        model = pin.buildModelFromUrdf(str(spec.model))
+        for j, arm in spec.armature.items():
+            model.armature[model.idx_vs[model.getJointId(j)]] = arm
+    names = tuple(model.names[1:])
+    if names != spec.joints:
+        raise ModelError(f"{spec.model}: Pinocchio's joint order {names} differs from "
+                         f"MuJoCo's {spec.joints}")
+    # Root pose of the base as MuJoCo compiled it (static body: body_pos/quat are its pose).
+    base = mj_model.body(spec.base).id
+    quat = mj_model.body_quat[base]  # w, x, y, z
+    rot = pin.Quaternion(quat[0], quat[1], quat[2], quat[3]).toRotationMatrix()
+    root = pin.SE3(rot, mj_model.body_pos[base].copy())
+    for j in range(1, model.njoints):
+        if model.parents[j] == 0:
+            model.jointPlacements[j] = root * model.jointPlacements[j]
+    for i, frame in enumerate(model.frames):
+        if frame.parentJoint == 0 and frame.name != "universe":
+            frame.placement = root * frame.placement
+            model.frames[i] = frame
+    # The universe inertia (the fixed base) does not enter the dynamics; move it anyway so
+    # that e.g. a centre-of-mass computation agrees with MuJoCo.
+    model.inertias[0] = root.act(model.inertias[0])
+    model.gravity = pin.Motion(np.asarray(mj_model.opt.gravity, dtype=float), np.zeros(3))
+    for s in spec.added_sites:  # after the root pose: the body frames carry it already
+        parent = model.getFrameId(s.body, pin.FrameType.BODY)
+        if parent >= len(model.frames):
+            raise ModelError(f"{spec.model}: Pinocchio has no frame for link {s.body!r}")
+        pf = model.frames[parent]
+        local = pf.placement * pin.SE3(np.eye(3), np.asarray(s.pos, dtype=float))
+        model.addFrame(pin.Frame(s.name, pf.parentJoint, parent, local,
+                                 pin.FrameType.OP_FRAME))
+    return model
