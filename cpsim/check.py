@@ -32,10 +32,12 @@ class Finding:
     source: str
 
 
-def golden_dir() -> Path:
+def golden_dir(robot: str = "db") -> Path:
+    """Goldens of the DB in scenarios/golden/, of another robot in scenarios/golden/<robot>/."""
     from cpsim.scenario.load import scenarios_dir
 
-    return scenarios_dir() / "golden"
+    base = scenarios_dir() / "golden"
+    return base if robot == "db" else base / robot
 
 
 def _abs_tol(metric: str) -> float:
@@ -92,14 +94,15 @@ def check_golden(metrics: dict[str, Any], golden: dict[str, Any]) -> list[Findin
     return out
 
 
-def load_golden(name: str) -> dict[str, Any] | None:
-    path = golden_dir() / f"{name}.json"
+def load_golden(name: str, robot: str = "db") -> dict[str, Any] | None:
+    path = golden_dir(robot) / f"{name}.json"
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def write_golden(name: str, metrics: dict[str, Any]) -> Path:
+def write_golden(name: str, metrics: dict[str, Any], robot: str = "db") -> Path:
     from cpsim.outputs import write_json
 
-    path = golden_dir() / f"{name}.json"
+    path = golden_dir(robot) / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
     write_json(path, golden_record(metrics))
     return path

@@ -59,6 +59,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     overrides = _overrides(args.set)
     if args.seed is not None:
         overrides["run.seed"] = args.seed
+    if args.robot is not None:
+        overrides["robot.name"] = args.robot
     scenario = load_scenario(args.scenario, overrides)
     video_opts = _video_options(args) if args.video else None
     # The name cannot leave out/ (load_scenario checks it); a bad --out is refused now, not
@@ -113,22 +115,40 @@ def cmd_check(args: argparse.Namespace) -> int:
     from cpsim.sim import run
 
     names = args.scenarios or [f.stem for f in sorted(scenarios_dir().glob("*.toml"))]
-    scenarios = [load_scenario(n) for n in names]  # validate all before running any
+    robot = {"robot.name": args.robot} if args.robot else None
+    if args.robot and not args.scenarios:
+        # On another robot, the scenarios it has goldens for (scenarios/golden/<robot>/).
+        from cpsim.check import golden_dir
+        from cpsim.robots import load_spec
+
+        names = sorted(p.stem for p in golden_dir(load_spec(args.robot).name).glob("*.json"))
+        if not names:
+            raise CpsimError(f"--robot {args.robot}: no golden files in "
+                             f"{golden_dir(load_spec(args.robot).name)}; allowed: a robot "
+                             "with goldens, or name the scenarios (cpsim check NAME --robot "
+                             f"{args.robot} --update)")
+    scenarios = [load_scenario(n, robot) for n in names]  # validate all before running any
     failed = 0
     rows = []
     for sc in scenarios:
         result = run(sc)
-        findings = check_expectations(result.metrics, sc.expect)
-        golden = load_golden(sc.name)
+        expect, skipped = sc.expect, 0
+        if sc.robot["name"] != "db":
+            # [expect]'s bounds were set on the DB; another robot is held to its own goldens
+            # (two-sided) and to the bounds that are not numbers (diverged = false).
+            expect = {k: b for k, b in sc.expect.items() if "equals" in b}
+            skipped = len(sc.expect) - len(expect)
+        findings = check_expectations(result.metrics, expect)
+        golden = load_golden(sc.name, sc.robot["name"])
         if args.update:
-            path = write_golden(sc.name, result.metrics)
+            path = write_golden(sc.name, result.metrics, sc.robot["name"])
             note = f"golden written: {path}"
         elif golden is None:
             note = "no golden file (run cpsim check --update)"
             findings.append(_missing_golden())
         else:
             findings += check_golden(result.metrics, golden)
-            note = ""
+            note = f"({skipped} DB bounds of [expect] not applied)" if skipped else ""
         bad = [f for f in findings if not f.ok and not (args.update and f.source == "golden")]
         failed += bool(bad)
         rows.append((sc.name, "FAIL" if bad else "ok", result.metrics, bad, note))
@@ -214,6 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a scenario value, e.g. --set coupling.alpha_pr=100")
     r.add_argument("--video", action="store_true", help="also render video.mp4 and a filmstrip")
+    r.add_argument("--robot", metavar="NAME_OR_DIR", help="run on this robot (a shipped "
+                   "robot, cpsim robot list, or a robot folder); overrides [robot] name")
     _add_video_args(r)
     r.set_defaults(func=cmd_run)
 
@@ -224,6 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "metrics; exit 1 on a regression")
     c.add_argument("scenarios", nargs="*", help="scenario files or names (default: all shipped)")
     c.add_argument("--update", action="store_true", help="rewrite the golden metrics files")
+    c.add_argument("--robot", metavar="NAME_OR_DIR", help="check on this robot, against its "
+                   "goldens (scenarios/golden/<robot>/; default: the scenarios it has goldens "
+                   "for)")
     c.set_defaults(func=cmd_check)
 
     f = sub.add_parser("fit", help="fit a policy to a demonstration (CSV or NPZ)")

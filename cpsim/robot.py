@@ -27,7 +27,7 @@ import pinocchio as pin
 from cpsim.errors import ModelError
 from cpsim.robots import RobotSpec, load_spec
 from cpsim.robots.build import build_pinocchio as _build_pinocchio
-from cpsim.robots.build import scene_spec
+from cpsim.robots.build import compile_scene, scene_spec
 
 ArrayLike = float | Sequence[float] | np.ndarray
 
@@ -151,10 +151,15 @@ class Robot:
         return self.pin_data.oMf[fid].translation.copy()
 
     def arm_length(self, arm: str = "right") -> float:
-        """Shoulder-to-fingertip distance [m] at the home posture: the reaching grid's unit."""
+        """Shoulder-to-fingertip length [m], the reaching grid's unit: shoulder site to the
+        elbow (the origin of the last reaching joint) plus elbow to fingertip, at the home
+        posture (a length of the arm, not of the posture: it holds for a bent home too)."""
         sh = self.site_position_pin(self.spec.site(f"{arm}_shoulder"), self.home_q)
         tip = self.site_position_pin(self.spec.site(f"{arm}_fingertip"), self.home_q)
-        return float(np.linalg.norm(tip - sh))
+        elbow_j = self.pin_model.getJointId(self.spec.reach_joints(arm)[-1])
+        pin.forwardKinematics(self.pin_model, self.pin_data, self.home_q)
+        elbow = self.pin_data.oMi[elbow_j].translation
+        return float(np.linalg.norm(elbow - sh) + np.linalg.norm(tip - elbow))
 
     def reach_targets(self) -> tuple[np.ndarray, np.ndarray]:
         """The 25 reaching targets of seed §4.2 at the home pose.
@@ -224,7 +229,7 @@ def load_robot(
     rs = robot if isinstance(robot, RobotSpec) else load_spec(robot or "db")
     if spec is None:
         spec = scene_spec(rs)
-    mj_model = spec.compile()
+    mj_model = compile_scene(spec)
     n = len(rs.joints)
     if not (np.isfinite(mass_scale) and mass_scale > 0):
         raise ModelError(f"mass_scale must be a positive number, got {mass_scale!r}")

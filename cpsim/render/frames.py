@@ -26,7 +26,7 @@ from cpsim.render import backend
 from cpsim.render.cameras import CameraSpec, make_camera, parse_camera
 from cpsim.render.overlays import Overlays
 from cpsim.robots import load_spec
-from cpsim.robots.build import scene_spec
+from cpsim.robots.build import compile_scene, scene_spec
 
 #: Resolution limits [pixels] (even numbers: H.264 with yuv420p needs them).
 MIN_SIZE_PX = 16
@@ -107,8 +107,8 @@ def replay_model(meta: dict[str, Any], width: int, height: int,
     """The model a run was simulated with (from ``meta["scene_xml"]``), set up for rendering."""
     xml = meta.get("scene_xml")
     try:
-        model = (mujoco.MjModel.from_xml_string(xml) if xml else scene_spec(
-            load_spec(meta.get("robot") or "db")).compile())
+        model = (mujoco.MjModel.from_xml_string(xml) if xml else compile_scene(scene_spec(
+            load_spec(meta.get("robot") or "db"))))
     except ValueError as e:
         raise RenderError(f"the log's scene does not compile: {str(e).splitlines()[0]}") from None
     vis = model.vis

@@ -13,6 +13,7 @@ limits, or ``[torque_limits]``), puts its geoms on the robot's contact bit and a
 from __future__ import annotations
 
 import contextlib
+import sys
 import warnings
 from collections.abc import Iterator
 
@@ -26,18 +27,43 @@ from cpsim.robots import model_files
 from cpsim.robots.spec import RobotSpec
 
 
+#: MuJoCo's warning when a robot is attached with an empty prefix (so that its names stay its
+#: own): the model saves (to_xml) and compiles as one model all the same.
+_ATTACH_WARNING = "Attaching a spec with an empty prefix"
+
+
 @contextlib.contextmanager
 def _quiet_attach() -> Iterator[None]:
-    """Attaching the robot with an empty prefix (so its names stay its own) makes MuJoCo warn
-    that the model might not save; it saves (to_xml) and compiles as one model."""
+    """Drop only the empty-prefix warning; every other MuJoCo warning goes where it went."""
     previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(lambda msg: None)
+
+    def handler(msg: str) -> None:
+        if _ATTACH_WARNING in str(msg):
+            return
+        if previous is not None:
+            previous(msg)
+        else:
+            sys.stderr.write(f"WARNING: {msg}\n")
+
+    mujoco.set_mju_user_warning(handler)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
+            warnings.filterwarnings("ignore", message=_ATTACH_WARNING, category=UserWarning)
             yield
     finally:
         mujoco.set_mju_user_warning(previous)
+
+
+def compile_scene(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile a robot's scene (with whatever a scenario added to it)."""
+    with _quiet_attach():
+        return spec.compile()
+
+
+def scene_xml(spec: mujoco.MjSpec) -> str:
+    """A robot's scene as one MJCF string (the log keeps it, so that a run can be replayed)."""
+    with _quiet_attach():
+        return spec.to_xml()
 
 
 def urdf_effort_limits(spec: RobotSpec) -> dict[str, float]:
@@ -51,7 +77,8 @@ def _robot_from_urdf(spec: RobotSpec) -> mujoco.MjSpec:
     except ValueError as e:
         raise ModelError(f"{spec.model}: MuJoCo cannot compile it: {str(e).strip()}") from None
     for g in robot.geoms:
-        g.contype, g.conaffinity = CONTACT_BIT_ROBOT, 0
+        if g.contype or g.conaffinity:  # a collision geom (visual geoms touch nothing)
+            g.contype, g.conaffinity = CONTACT_BIT_ROBOT, 0
     for s in spec.added_sites:
         robot.body(s.body).add_site(name=s.name, pos=list(s.pos), size=[0.01, 0.01, 0.01],
                                     group=3)
@@ -78,10 +105,7 @@ def scene_spec(spec: RobotSpec) -> mujoco.MjSpec:
     robot = _robot_from_urdf(spec)
     frame = scene.worldbody.add_frame(pos=list(spec.base_pos))
     with _quiet_attach():
-        frame.attach_body(robot.body(spec.base), "", "")
-        for a in robot.actuators:  # actuators are not carried by attach_body
-            new = scene.add_actuator(name=a.name, target=a.target, trntype=a.trntype)
-            new.gear, new.ctrllimited, new.ctrlrange = a.gear, a.ctrllimited, a.ctrlrange
+        frame.attach_body(robot.body(spec.base), "", "")  # brings the actuators along
     return scene
 
 

@@ -19,8 +19,9 @@ from cpsim.errors import ModelError
 ERD_PREFIX = "example-robot-data:"
 #: MuJoCo's options for a URDF, injected as its ``<mujoco>`` extension element: keep fixed
 #: links as bodies (the masses then agree with Pinocchio's, and hands/heads stay bodies that
-#: sites and pushes can name), collision geometry only, mesh paths as written.
-URDF_COMPILER = '<compiler fusestatic="false" discardvisual="true" strippath="false"/>'
+#: sites and pushes can name), keep the visual geometry (some links, e.g. the G1's hands,
+#: have no other), mesh paths as written.
+URDF_COMPILER = '<compiler fusestatic="false" discardvisual="false" strippath="false"/>'
 
 
 @functools.lru_cache(maxsize=1)

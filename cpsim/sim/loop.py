@@ -29,7 +29,7 @@ from cpsim.kinds import Kind, SensorFault, make
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
 from cpsim.robots import load_spec
-from cpsim.robots.build import scene_spec
+from cpsim.robots.build import scene_spec, scene_xml
 from cpsim.scenario.types import Scenario
 from cpsim.sim.addons import addon_class
 from cpsim.sim.context import HookContext
@@ -488,7 +488,7 @@ class Simulation:
         Made once per simulation (see :meth:`prepare`).
         """
         if self._scene_xml is None:
-            self._scene_xml = self.spec.to_xml()
+            self._scene_xml = scene_xml(self.spec)
         return self._scene_xml
 
     def prepare(self) -> None:

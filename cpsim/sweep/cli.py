@@ -43,6 +43,8 @@ def add_parser(sub: Any, name: str, help_: str) -> None:
                    help="keep the rows in DIR/results.csv and run only the runs not recorded")
     p.add_argument("--metric", help="metric of the summary (default: [summary] metric)")
     p.add_argument("--plan", action="store_true", help="list the runs and exit")
+    p.add_argument("--robot", metavar="NAME_OR_DIR", help="run every point on this robot "
+                   "(a shipped robot or a robot folder); overrides the scenario's [robot] name")
     p.set_defaults(func=cmd_sweep)
 
 
@@ -60,6 +62,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from cpsim.sweep.spec import load_sweep
 
     spec = load_sweep(args.sweep)
+    if args.robot is not None:
+        import copy
+
+        base = copy.deepcopy(spec.base)
+        base.setdefault("robot", {})["name"] = args.robot
+        spec = replace(spec, base=base)
     summary = spec.summary
     if args.metric is not None:
         if args.metric not in METRIC_COLUMNS or args.metric in ("diverged", "diverged_at_s"):
