@@ -286,6 +286,7 @@ _EXTRA_COMMANDS: tuple[tuple[str, str, str], ...] = (
      "library of class folders"),
     ("sweep", "cpsim.sweep.cli", "run a sweep of scenario variations on Dask"),
     ("bench", "cpsim.bench.cli", "run the benchmarks; print a table, write JSON"),
+    ("robot", "cpsim.robots.cli", "list, check and import robots (docs/robots.md)"),
 )
 
 

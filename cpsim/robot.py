@@ -243,6 +243,10 @@ def load_robot(
     jids_a = np.asarray(jids)
     qpos_adr = mj_model.jnt_qposadr[jids_a].astype(int)
     dof_adr = mj_model.jnt_dofadr[jids_a].astype(int)
+    if np.any(np.diff(qpos_adr) <= 0):
+        raise ModelError(f"{rs.model}: MuJoCo numbers the joints in another order than "
+                         "Pinocchio; allowed: a URDF listing each link's child joints "
+                         "alphabetically (cpsim robot add writes one)")
 
     changed = False
     if mass_scale != 1.0:

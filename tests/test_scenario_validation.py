@@ -35,7 +35,8 @@ EXPECTED = {
                     "(at line 1, column 5)",
     "unknown_table": "runn: unknown key; allowed: the tables [run], [policy], [coupling], "
                      "[control], [model], [metrics], " + "".join(
-                         f"[{t}], " for t in _addon_tables()) + "[robot], [[perturbation]], [expect]",
+                         f"[{t}], " for t in _addon_tables())
+                     + "[robot], [[perturbation]], [expect]",
     "unknown_key": "run.duraton_s: unknown key; allowed: the keys name, description, "
                    "duration_s, control_hz, seed",
     "wrong_type": "run.duration_s: got 'long'; allowed: a number > 0 and <= 600",

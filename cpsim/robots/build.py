@@ -26,7 +26,6 @@ from cpsim.errors import ModelError
 from cpsim.robots import model_files
 from cpsim.robots.spec import RobotSpec
 
-
 #: MuJoCo's warning when a robot is attached with an empty prefix (so that its names stay its
 #: own): the model saves (to_xml) and compiles as one model all the same.
 _ATTACH_WARNING = "Attaching a spec with an empty prefix"
@@ -57,7 +56,11 @@ def _quiet_attach() -> Iterator[None]:
 def compile_scene(spec: mujoco.MjSpec) -> mujoco.MjModel:
     """Compile a robot's scene (with whatever a scenario added to it)."""
     with _quiet_attach():
-        return spec.compile()
+        try:
+            return spec.compile()
+        except ValueError as e:
+            first = str(e).strip().splitlines()[0] if str(e).strip() else "unknown error"
+            raise ModelError(f"MuJoCo cannot compile the scene: {first}") from None
 
 
 def scene_xml(spec: mujoco.MjSpec) -> str:

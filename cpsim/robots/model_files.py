@@ -97,9 +97,11 @@ def resolve_mesh(urdf: Path, uri: str) -> Path:
 def urdf_for_mujoco(urdf: Path) -> str:
     """The URDF text with absolute mesh paths and MuJoCo's compiler options."""
     text = urdf.read_text(encoding="utf-8")
-    uris = sorted(set(re.findall(r'filename="([^"]+)"', text)))
-    for uri in uris:
-        text = text.replace(f'filename="{uri}"', f'filename="{resolve_mesh(urdf, uri)}"')
+
+    def absolute(m: re.Match) -> str:
+        return m.group(1) + str(resolve_mesh(urdf, m.group(2))) + m.group(3)
+
+    text = re.sub(r'(<mesh\b[^>]*\bfilename=")([^"]+)(")', absolute, text)
     text = re.sub(r"<mujoco>.*?</mujoco>", "", text, flags=re.S)
     m = re.search(r"<robot\b[^>]*>", text)
     if m is None:
@@ -116,7 +118,7 @@ def urdf_joints(urdf: Path) -> list[dict]:
     if root.tag != "robot":
         raise ModelError(f"{urdf}: not a URDF (root element <{root.tag}>, expected <robot>)")
     out = []
-    for j in root.iter("joint"):
+    for j in root.findall("joint"):  # not the <joint> of <transmission> blocks
         lim = j.find("limit")
         effort = lim.get("effort") if lim is not None else None
         out.append({"name": j.get("name"), "type": j.get("type"),
@@ -159,9 +161,12 @@ def read_names(source: str, model: Path, scene: Path
 
 
 def urdf_hinges_in_tree_order(urdf: Path) -> list[str]:
-    """The revolute joints depth-first from the root link, children in file order: the order
-    in which MuJoCo and Pinocchio number them (the loader checks it against both engines)."""
-    joints = urdf_joints(urdf)
+    """The revolute joints depth-first from the root link, the children of a link in the
+    alphabetical order of their joints' names: Pinocchio's order (urdfdom keeps the joints in
+    a map). MuJoCo numbers them in file order; the two agree when the file lists each link's
+    children alphabetically (the G1's does; ``cpsim robot add`` sorts them), which the loader
+    checks."""
+    joints = sorted(urdf_joints(urdf), key=lambda j: j["name"])
     children: dict[str, list[dict]] = {}
     child_links = set()
     for j in joints:
