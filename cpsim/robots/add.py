@@ -19,6 +19,7 @@ stay where they are installed), scene.xml, robot.toml and README.md.
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import tempfile
@@ -118,6 +119,16 @@ def _fixed_urdf(src: Path, base: str | None) -> tuple[str, str, list[dict]]:
             raise ModelError(f"{src}: mesh {mesh.get('filename')}: MuJoCo cannot read "
                              f"{path.suffix} meshes; allowed: STL, OBJ or MSH meshes")
         mesh.set("filename", str(path))
+    # A continuous joint is a hinge to MuJoCo but (cos, sin) to Pinocchio (nq = 2): make it a
+    # revolute joint limited to one turn. Effort 0 = none (robot.toml gets a draft limit).
+    for j in root.findall("joint"):
+        if j.get("type") == "continuous":
+            j.set("type", "revolute")
+            lim = j.find("limit")
+            if lim is None:
+                lim = ElementTree.SubElement(j, "limit", effort="0", velocity="0")
+            lim.set("lower", f"{-math.pi:.6f}")
+            lim.set("upper", f"{math.pi:.6f}")
     # MuJoCo numbers the joints in file order, Pinocchio with each link's children in the
     # alphabetical order of their joints: list the joints alphabetically so both agree.
     listed = root.findall("joint")

@@ -117,7 +117,11 @@ def build_pinocchio(spec: RobotSpec, mj_model: mujoco.MjModel) -> pin.Model:
     if spec.source == "mjcf":
         model = pin.buildModelFromMJCF(str(spec.model))
     else:
-        model = pin.buildModelFromUrdf(str(spec.model))
+        try:
+            model = pin.buildModelFromUrdf(str(spec.model))
+        except ValueError:
+            raise ModelError(f"{spec.model}: Pinocchio cannot read it as a URDF (urdfdom's "
+                             "messages above say why)") from None
         for j, arm in spec.armature.items():
             model.armature[model.idx_vs[model.getJointId(j)]] = arm
     names = tuple(model.names[1:])

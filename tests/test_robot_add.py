@@ -1,0 +1,121 @@
+"""``cpsim robot add``: a small URDF (primitives, no meshes) in, a working robot folder out."""
+
+from __future__ import annotations
+
+import pytest
+
+from cpsim.cli import main
+from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+from cpsim.scenario import load_scenario
+from cpsim.sim import run
+
+
+def _link(name: str, mass: float = 1.0, box: str | None = "0.05 0.05 0.2",
+          z: float = -0.1) -> str:
+    geom = (f'<collision><origin xyz="0 0 {z}"/><geometry><box size="{box}"/></geometry>'
+            "</collision>") if box else ""
+    return (f'<link name="{name}"><inertial><origin xyz="0 0 {z}"/><mass value="{mass}"/>'
+            '<inertia ixx="0.01" iyy="0.01" izz="0.005" ixy="0" ixz="0" iyz="0"/></inertial>'
+            f"{geom}</link>")
+
+
+def _joint(name: str, parent: str, child: str, xyz: str, axis: str,
+           limited: bool = True) -> str:
+    kind, limit = ("revolute", '<limit lower="-2.5" upper="2.5" effort="40" velocity="10"/>'
+                   ) if limited else ("continuous", "")
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child '
+            f'link="{child}"/><origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}</joint>')
+
+
+def toy_urdf(floating: bool = True, mesh: str | None = None) -> str:
+    """A torso with a waist and two 4-DOF arms (shoulder pitch/roll/yaw, elbow) and hands."""
+    parts = [_link("base_link", 5.0, "0.2 0.3 0.2", 0.1)]
+    if floating:
+        parts += ['<link name="world"/>', '<joint name="float" type="floating"><parent '
+                  'link="world"/><child link="base_link"/></joint>']
+    parts += [_link("torso", 8.0, "0.2 0.3 0.4", 0.2),
+              # continuous, no <limit>: no effort limit either
+              _joint("waist_yaw_joint", "base_link", "torso", "0 0 0.2", "0 0 1", False)]
+    for side, y in (("right", -0.2), ("left", 0.2)):
+        prev = "torso"
+        chain = [("shoulder_pitch", f"0 {y} 0.35", "0 1 0"),
+                 ("shoulder_roll", "0 0 0", "1 0 0"),
+                 ("shoulder_yaw", "0 0 0", "0 0 1"),
+                 ("elbow", "0 0 -0.25", "0 1 0")]
+        for k, (what, xyz, axis) in enumerate(chain):
+            link = f"{side}_{what}_link"
+            parts.append(_link(link, 1.0, "0.05 0.05 0.2" if k in (2, 3) else None))
+            parts.append(_joint(f"{side}_{what}_joint", prev, link, xyz, axis))
+            prev = link
+        geom = (f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual>'
+                if mesh and side == "right" else "")
+        parts.append(f'<link name="{side}_hand">{geom}<inertial><mass value="0.3"/><inertia '
+                     'ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>'
+                     "</link>")
+        parts.append(f'<joint name="{side}_hand_joint" type="fixed"><parent link="{prev}"/>'
+                     f'<child link="{side}_hand"/><origin xyz="0 0 -0.25"/></joint>')
+    return '<robot name="toy">' + "".join(parts) + "</robot>"
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    root = tmp_path_factory.mktemp("toy")
+    (root / "toy.urdf").write_text(toy_urdf())
+    out = root / "toy_robot"
+    assert main(["robot", "add", str(root / "toy.urdf"), "--out", str(out)]) in (0, 1)
+    return out
+
+
+def test_add_writes_a_folder_that_loads_checks_and_runs(toy, capsys):
+    assert sorted(p.name for p in toy.iterdir()) == ["README.md", "robot.toml", "robot.urdf",
+                                                    "scene.xml"]
+    text = (toy / "robot.toml").read_text()
+    assert "DRAFT" in text and "waist_yaw_joint = 100.0" in text  # no effort limit: a draft
+    spec = load_spec(toy)
+    assert spec.base == "base_link" and len(spec.joints) == 9
+    assert spec.roles["right_arm"] == ("right_shoulder_pitch_joint", "right_shoulder_roll_joint",
+                                       "right_shoulder_yaw_joint", "right_elbow_joint")
+    assert spec.roles["trunk"] == ("waist_yaw_joint",)
+    assert "neck" not in spec.roles
+    robot = load_robot(robot=spec)
+    assert robot.mj_model.nq == 9  # the floating joint is gone: the base is fixed
+    assert list(robot.torque_limits[:2]) == [100.0, 40.0]  # waist (draft), right shoulder
+    # Lifted so its lowest point clears the floor (this legless toy: the 0.3 m minimum).
+    assert robot.mj_data.body("base_link").xpos[2] == pytest.approx(0.3)
+    assert main(["robot", "check", str(toy)]) == 0
+    out = capsys.readouterr().out
+    assert "25/25 within 1 mm" in out and "[ok: <= 1e-09]" in out
+    result = run(load_scenario("reach", {"robot.name": str(toy), "run.duration_s": 2.5}))
+    assert not result.diverged and result.metrics["goal_error_rad"] < 0.05
+
+
+@pytest.mark.parametrize("case", ["not_a_robot", "bad_base", "bad_roles", "missing_mesh",
+                                  "not_empty"])
+def test_bad_input_is_one_line_exit_2_and_no_folder(case, tmp_path, capsys):
+    src = tmp_path / "toy.urdf"
+    src.write_text(toy_urdf(mesh="package://nowhere/hand.stl" if case == "missing_mesh"
+                            else None))
+    args = ["robot", "add", str(src), "--out", str(tmp_path / "out")]
+    expected = {"bad_base": "--base shin: no such link", "bad_roles": "unknown joint 'knee'",
+                "missing_mesh": "mesh 'package://nowhere/hand.stl' not found",
+                "not_a_robot": "not a robot: root element <mujoco>",
+                "not_empty": "exists and is not empty"}[case]
+    if case == "not_a_robot":
+        src.write_text("<mujoco/>")
+    elif case == "bad_base":
+        args += ["--base", "shin"]
+    elif case == "bad_roles":
+        (tmp_path / "roles.toml").write_text('[joints]\nright_leg = ["knee"]\n')
+        args += ["--roles", str(tmp_path / "roles.toml")]
+    elif case == "not_empty":
+        (tmp_path / "out").mkdir()
+        (tmp_path / "out" / "keep.txt").write_text("mine")
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err and "Traceback" not in err
+    if case == "not_empty":
+        assert [p.name for p in (tmp_path / "out").iterdir()] == ["keep.txt"]
+    else:
+        assert not (tmp_path / "out").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]  # no temp left
