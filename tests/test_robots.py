@@ -134,3 +134,21 @@ def test_all_25_targets_within_1mm_on_every_robot(robot, arm):
         robot.set_state(res.q)  # independent check in MuJoCo
         worst = max(worst, float(np.linalg.norm(robot.mj_data.site(tip).xpos - p)))
     assert worst <= 1e-3
+
+
+@pytest.mark.parametrize("name", ["hold", "weak_actuator"])
+def test_g1_fused_kernels_give_the_reference_log_bit_for_bit(name):
+    """The G1's joints are contiguous in MuJoCo too, so the fused tick kernels run on it; the
+    reference path (any robot) gives the same log."""
+    from cpsim.sim import Simulation
+
+    sc = load_scenario(name, {"robot.name": "g1", "run.duration_s": 2.7})
+    logs = []
+    for fast in (True, False):
+        sim = Simulation(sc)
+        sim.use_kernels = fast
+        assert sim._kernels_apply() is fast
+        logs.append(sim.run().log)
+    for k in logs[0]:
+        assert np.array_equal(logs[0][k], logs[1][k]), k
+    assert logs[0]["active"].any()  # the perturbation acted within the window

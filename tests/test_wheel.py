@@ -55,7 +55,10 @@ def test_the_wheel_carries_models_scenarios_and_goldens(installed):
     names = set(zipfile.ZipFile(installed[2]).namelist())
     for need in ("cpsim/data/models/db/db.xml", "cpsim/data/models/db/scene.xml",
                  "cpsim/data/scenarios/hold.toml", "cpsim/data/scenarios/golden/hold.json",
-                 "cpsim/data/scenarios/sweeps/push_robustness.toml"):
+                 "cpsim/data/scenarios/sweeps/push_robustness.toml",
+                 "cpsim/data/models/db/robot.toml", "cpsim/data/models/g1/robot.toml",
+                 "cpsim/data/models/g1/scene.xml", "cpsim/data/scenarios/golden/g1/hold.json",
+                 "cpsim/robots/scene_template.xml"):
         assert need in names, need
 
 

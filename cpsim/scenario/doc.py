@@ -9,6 +9,7 @@ from cpsim.scenario.schema import (
     PERTURBATION_COMMON,
     PERTURBATION_KINDS,
     REQUIRED,
+    ROBOT,
     TABLES,
     Field,
 )
@@ -74,7 +75,7 @@ def render_markdown() -> str:
 
     load_addons()
     out = [INTRO]
-    for name, fields in {**TABLES, **EXTRA_TABLES}.items():
+    for name, fields in {**TABLES, **EXTRA_TABLES, "robot": ROBOT}.items():
         out += [f"## `[{name}]`", "", *_table(fields), ""]
     out += ["## `[[perturbation]]`", "",
             "A list; each item has the common keys and those of its kind. A window runs from "
