@@ -6,7 +6,7 @@ the joints by role, the sites, bodies and cameras by role, the home posture, the
 the source lacks and the reaching frame. It reads files only (no physics engine), so that a
 scenario can be validated against it cheaply.
 
-Roles are the names scenarios use instead of a robot's own (models/README.md):
+Roles are the names scenarios use instead of a robot's own (docs/robots.md):
 
 - joint roles are ordered chains: ``trunk``, ``neck``, ``eyes``, ``right_arm`` / ``left_arm``
   (shoulder to wrist), ``right_leg`` / ``left_leg``; ``right_arm[3]`` is one joint,
