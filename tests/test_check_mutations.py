@@ -30,7 +30,7 @@ MUTATIONS = [
     ("sensor_delay", "delay 1 ms", "delay_s = 0.05", "delay_s = 0.001"),
     ("mass_mismatch", "mass_scale = 1", "mass_scale = 1.1", "mass_scale = 1.0"),
     ("weak_actuator", "weak actuator at full strength",
-     "torque_limit_nm = 7.0", "torque_limit_nm = 150.0"),
+     "torque_limit_fraction = 0.04666666666666667", "torque_limit_fraction = 1.0"),
     ("goal_switch", "goal switch removed", '[[perturbation]]\nkind = "goal_switch"\n'
      'label = "new target"\nstart_s = 0.8\ntarget = [20, 20]\n', ""),
     ("obstacle", "obstacle moved away",

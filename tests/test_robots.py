@@ -152,3 +152,17 @@ def test_g1_fused_kernels_give_the_reference_log_bit_for_bit(name):
     for k in logs[0]:
         assert np.array_equal(logs[0][k], logs[1][k]), k
     assert logs[0]["active"].any()  # the perturbation acted within the window
+
+
+def test_sweep_robot_option_runs_every_point_on_that_robot(tmp_path, capsys):
+    sweep = tmp_path / "mini.toml"
+    sweep.write_text('[sweep]\nname = "mini"\nscenario = "push"\nseeds = 1\ncoupling = [true]\n'
+                     '[[vary]]\nkey = "perturbation.0.force_n"\nname = "push_n"\n'
+                     'grid = { start = 0.0, stop = 50.0, num = 2 }\ndirection = [0.0, 1.0, 1.0]\n')
+    ids = {}
+    for robot in ("db", "g1"):
+        assert main(["sweep", str(sweep), "--robot", robot, "--plan"]) == 0
+        ids[robot] = [line.split()[1] for line in capsys.readouterr().out.splitlines()[:2]]
+    assert not set(ids["db"]) & set(ids["g1"])  # the robot is part of each run's identity
+    assert main(["sweep", str(sweep), "--robot", "nope", "--plan"]) == 2
+    assert "robot 'nope': not a shipped robot" in capsys.readouterr().err

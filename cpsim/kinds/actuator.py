@@ -23,6 +23,9 @@ class ActuatorFault(Kind):
         "strength": Field("float", 1.0, doc="Fraction of the commanded torque delivered.",
                           min=0.0, max=1.0),
         "torque_limit_nm": Field("float", None, "N m", "Lowered torque limit.", min=0.0),
+        "torque_limit_fraction": Field("float", None, doc="Lowered torque limit as a fraction "
+                                       "of each joint's own (the same weakness on any robot).",
+                                       min=0.0, max=1.0),
     }
     colour = "tab:pink"
 
@@ -30,9 +33,14 @@ class ActuatorFault(Kind):
     def check(cls, checks: Checks, key: str, params: dict[str, Any]) -> None:
         for j, name in enumerate(params["joints"]):
             checks.name(f"{key}.joints[{j}]", name, "joint")
-        if params["strength"] == 1.0 and params["torque_limit_nm"] is None:
+        if params["torque_limit_nm"] is not None and params["torque_limit_fraction"] is not None:
+            raise checks.problem(key, "torque_limit_nm and torque_limit_fraction",
+                                 "at most one of them")
+        if params["strength"] == 1.0 and params["torque_limit_nm"] is None and \
+                params["torque_limit_fraction"] is None:
             raise checks.problem(key, "an actuator fault with no effect",
-                                 "strength below 1 or a torque_limit_nm")
+                                 "strength below 1, a torque_limit_nm or a "
+                                 "torque_limit_fraction")
 
     def start(self, ctx: HookContext) -> None:
         prm = self.p.params
@@ -41,6 +49,8 @@ class ActuatorFault(Kind):
         limits = self.saved.copy()
         if prm["torque_limit_nm"] is not None:
             limits[idx] = np.minimum(limits[idx], prm["torque_limit_nm"])
+        if prm["torque_limit_fraction"] is not None:
+            limits[idx] = limits[idx] * prm["torque_limit_fraction"]
         ctx.torque_limits = limits
         strength = ctx.strength.copy()
         strength[idx] *= prm["strength"]
