@@ -44,10 +44,14 @@ RSS_TARGET_MB = 300.0
 _row = functools.partial(make_row, SECTION)
 
 
-def _scenario(name: str, duration_s: float):
+def _scenario(name: str, duration_s: float, robot: str = "db"):
     from cpsim.scenario import load_scenario
 
-    return load_scenario(name, {"run.duration_s": duration_s})
+    return load_scenario(name, {"run.duration_s": duration_s, "robot.name": robot})
+
+
+#: The closed loops measured: (scenario, robot). Another robot's rows carry its name.
+LOOPS = (("reach", "db"), ("hold", "db"), ("hold", "g1"))
 
 
 def closed_loop_us(scenario: Any, reference: bool = False) -> tuple[float, Any, Any]:
@@ -165,8 +169,9 @@ def run(quick: bool) -> list[dict[str, Any]]:
     """Measure and return benchmark rows (see cpsim.bench)."""
     duration, repeats = (1.5, 2) if quick else (10.0, 7)
     rows: list[dict[str, Any]] = []
-    for name in ("reach", "hold"):
-        sc = _scenario(name, duration)
+    for scenario, robot in LOOPS:
+        sc = _scenario(scenario, duration, robot)
+        name = scenario if robot == "db" else f"{scenario} [{robot}]"
         closed_loop_us(sc)  # warm-up: numba caches, first-call costs
         res: dict[str, list[float]] = {"loop": [], "floor": [], "ref": []}
         dev = 0.0
