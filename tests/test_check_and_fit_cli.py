@@ -48,7 +48,7 @@ def test_check_exits_1_on_a_regression(tmp_path, capsys, monkeypatch):
     sc.write_text('[run]\nduration_s = 1.0\n[expect]\ntracking_rms_rad = { max = 1e-9 }\n')
     import cpsim.check as check
 
-    monkeypatch.setattr(check, "golden_dir", lambda: tmp_path)
+    monkeypatch.setattr(check, "golden_dir", lambda robot="db": tmp_path)
     assert main(["check", str(sc), "--update"]) == 1  # the expectation still fails
     assert main(["check", str(sc)]) == 1
     out = capsys.readouterr().out
