@@ -16,6 +16,7 @@ from cpsim.robot import load_robot
 from cpsim.robots import RoleError, load_spec, shipped_robots
 from cpsim.robots.build import urdf_effort_limits
 from cpsim.scenario import load_scenario
+from cpsim.sim import run
 
 
 @pytest.fixture(scope="module", params=shipped_robots())
@@ -59,11 +60,17 @@ def test_a_scenario_in_roles_runs_on_either_robot_with_its_own_names():
         "right_palm_site"
 
 
-def test_a_role_the_robot_lacks_is_refused_in_one_line():
+def test_a_role_the_robot_lacks_is_refused_in_one_line(tmp_path):
+    folder = tmp_path / "blind_g1"  # the G1 without its stereo pair
+    shutil.copytree(load_spec("g1").folder, folder)
+    text = (folder / "robot.toml").read_text()
+    text = text.replace('name = "g1"', 'name = "blind_g1"')
+    text = text.replace('right_eye = "right_eye_cam"\nleft_eye = "left_eye_cam"\n', "")
+    (folder / "robot.toml").write_text(text)
     with pytest.raises(ScenarioError) as e:
-        load_scenario("reach_ball", {"robot.name": "g1"})
+        load_scenario("reach_ball", {"robot.name": str(folder)})
     msg = str(e.value)
-    assert "\n" not in msg and "robot g1 has no 'eyes' role" in msg
+    assert "\n" not in msg and "robot blind_g1 has no 'right_eye' camera role" in msg
     with pytest.raises(ScenarioError, match=r"perturbation\[0\].joints\[0\]: robot g1 has no "
                        "'neck' role"):
         load_scenario("weak_actuator", {"robot.name": "g1",
@@ -76,8 +83,12 @@ def test_cli_robot_option_bad_input_is_one_line_exit_2(capsys, tmp_path):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a shipped robot nor a folder with a robot.toml" in err
     assert not (tmp_path / "o").exists()
-    assert main(["run", "ball_occluded", "--robot", "g1", "--out", str(tmp_path / "o")]) == 2
-    assert "no 'eyes' role" in capsys.readouterr().err
+    # The DB's ball positions are out of the G1's reach: refused before anything is written.
+    assert main(["run", "reach_moving_ball", "--robot", "g1", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "vision.ball_xyz_m: got [0.66, -0.36, 1.5]" in err
+    assert not (tmp_path / "o").exists()
 
 
 def test_a_robot_folder_outside_the_package(tmp_path):
@@ -166,3 +177,15 @@ def test_sweep_robot_option_runs_every_point_on_that_robot(tmp_path, capsys):
     assert not set(ids["db"]) & set(ids["g1"])  # the robot is part of each run's identity
     assert main(["sweep", str(sweep), "--robot", "nope", "--plan"]) == 2
     assert "robot 'nope': not a shipped robot" in capsys.readouterr().err
+
+
+def test_g1_stereo_pair_with_fixed_gaze_sees_and_triangulates_the_ball():
+    """The G1 has no eye or neck joints: its stereo pair (on the head, where the D435 sits)
+    keeps a fixed gaze on the reaching grid and still finds the ball from the first frame."""
+    sc = load_scenario("reach_ball", {"robot.name": "g1", "run.duration_s": 0.3})
+    result = run(sc)
+    v = result.metrics["vision"]
+    assert v["first_seen_s"] == 0.0 and v["frames_lost"] == 0
+    assert v["frames_missed_by_camera"] == {"right": 0, "left": 0}
+    assert result.metrics["ball_estimate_error_m"] < 0.01
+    assert result.meta["vision"]["cameras"] == {"right": "right_eye_cam", "left": "left_eye_cam"}

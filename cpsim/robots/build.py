@@ -69,6 +69,26 @@ def scene_xml(spec: mujoco.MjSpec) -> str:
         return spec.to_xml()
 
 
+def _look_quat(forward: tuple[float, float, float], up: tuple[float, float, float] = (0, 0, 1),
+               x_is: str = "forward") -> list[float]:
+    """Quaternion of a frame whose x axis is ``forward`` and whose z axis is as near ``up`` as
+    that allows (x_is = "forward"); for x_is = "cam", the camera frame inside a mount whose +x
+    is the view: camera x = -y of the mount (image right), y = +z (image up), -z = +x."""
+    import mujoco as mj
+
+    if x_is == "cam":  # the DB eye camera's xyaxes="0 -1 0 0 0 1"
+        rot = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    else:
+        x = np.asarray(forward, float)
+        x = x / np.linalg.norm(x)
+        y = np.cross(np.asarray(up, float), x)
+        y = y / np.linalg.norm(y)
+        rot = np.column_stack([x, y, np.cross(x, y)])
+    q = np.zeros(4)
+    mj.mju_mat2Quat(q, rot.flatten())
+    return q.tolist()
+
+
 def urdf_effort_limits(spec: RobotSpec) -> dict[str, float]:
     return {j["name"]: j["effort"] for j in model_files.urdf_joints(spec.model)
             if j["effort"] is not None and j["effort"] > 0}
@@ -85,6 +105,11 @@ def _robot_from_urdf(spec: RobotSpec) -> mujoco.MjSpec:
     for s in spec.added_sites:
         robot.body(s.body).add_site(name=s.name, pos=list(s.pos), size=[0.01, 0.01, 0.01],
                                     group=3)
+    for c in spec.added_cameras:
+        mount = robot.body(c.body).add_body(name=c.mount, pos=list(c.pos),
+                                            quat=_look_quat(c.forward))
+        mount.add_camera(name=c.name, fovy=c.fovy,
+                         quat=_look_quat((0.0, 0.0, -1.0), up=(0.0, -1.0, 0.0), x_is="cam"))
     effort = urdf_effort_limits(spec)
     for j in spec.joints:
         lim = spec.torque_limits.get(j, effort.get(j))

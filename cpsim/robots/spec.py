@@ -43,7 +43,7 @@ ARMS = ("right", "left")
 _REF = re.compile(r"^(?P<role>[a-z_]+)(\[(?P<a>-?\d*)(?P<colon>:)?(?P<b>-?\d*)\])?$")
 
 _TOP = ("robot", "joints", "sites", "bodies", "cameras", "home", "torque_limits", "reach",
-        "add_sites", "dynamics")
+        "add_sites", "add_cameras", "dynamics")
 
 
 class RoleError(ModelError):
@@ -57,6 +57,20 @@ class AddedSite:
     name: str
     body: str
     pos: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class AddedCamera:
+    """A fixed camera that the loader mounts on a link (a URDF has none): a massless body
+    ``mount`` at ``pos`` in the link frame whose +x looks along ``forward`` (link frame), with
+    the camera at its origin (image x to the right, y up), as the DB's eye cameras sit."""
+
+    name: str
+    body: str
+    mount: str
+    pos: tuple[float, float, float]
+    forward: tuple[float, float, float]
+    fovy: float
 
 
 @dataclass(frozen=True)
@@ -107,15 +121,18 @@ class RobotSpec:
     armature: MappingProxyType  # joint -> kg m^2 added in both engines (URDF robots)
     reach: Reach
     added_sites: tuple[AddedSite, ...] = ()
+    added_cameras: tuple[AddedCamera, ...] = ()
     #: Names of the model's bodies and sites, for validating scenarios without an engine.
     body_names: tuple[str, ...] = field(default=(), repr=False)
     site_names: tuple[str, ...] = field(default=(), repr=False)
     camera_names: tuple[str, ...] = field(default=(), repr=False)
 
     # ------------------------------------------------------------------ roles
-    def has_role(self, role: str) -> bool:
-        return (role in self.roles or role in self.sites or role in self.bodies
-                or role in self.cameras)
+    def has_role(self, role: str, what: str | None = None) -> bool:
+        """Whether the robot has ``role`` (of kind ``what``: joint, site, body, camera)."""
+        tables = {"joint": self.roles, "site": self.sites, "body": self.bodies,
+                  "camera": self.cameras}
+        return any(role in t for w, t in tables.items() if what in (None, w))
 
     def joints_of(self, ref: str, key: str = "joint") -> tuple[str, ...]:
         """Joint names of ``ref``: a role (``right_arm``), a slice or index of one
@@ -279,6 +296,23 @@ def read_spec(folder: Path) -> RobotSpec:
         added.append(AddedSite(sname, body, _vec3(path, t.get("pos", [0, 0, 0]),
                                                   f"add_sites.{sname}.pos")))
     sites = (*sites, *(a.name for a in added))
+    cams_added = []
+    for cname, t in raw.get("add_cameras", {}).items():
+        key = f"add_cameras.{cname}"
+        if not isinstance(t, dict) or set(t) - {"body", "mount", "pos", "forward", "fovy"}:
+            raise _fail(path, key, t, "a table { body, mount, pos, forward, fovy }")
+        body = _str(path, t, "body", key)
+        if body not in bodies:
+            raise _fail(path, f"{key}.body", body, "a body (link) of the model")
+        fovy = t.get("fovy", 60.0)
+        if not isinstance(fovy, int | float) or not 1 <= fovy <= 170:
+            raise _fail(path, f"{key}.fovy", fovy, "a vertical field of view in (1, 170) deg")
+        cams_added.append(AddedCamera(cname, body, _str(path, t, "mount", key),
+                                      _vec3(path, t.get("pos", [0, 0, 0]), f"{key}.pos"),
+                                      _vec3(path, t.get("forward", [1, 0, 0]), f"{key}.forward"),
+                                      float(fovy)))
+    bodies = (*bodies, *(c.mount for c in cams_added))
+    cams = (*cams, *(c.name for c in cams_added))
     site_roles = _names_table(path, raw, "sites", SITE_ROLES)
     body_roles = {"base": base, **_names_table(path, raw, "bodies", BODY_ROLES)}
     cam_roles = _names_table(path, raw, "cameras", CAMERA_ROLES)
@@ -333,4 +367,5 @@ def read_spec(folder: Path) -> RobotSpec:
         home_key=home_key, home_q=MappingProxyType({j: float(v) for j, v in home_q.items()}),
         torque_limits=MappingProxyType(per_joint["torque_limits"]),
         armature=MappingProxyType(per_joint["dynamics"]), reach=reach,
-        added_sites=tuple(added), body_names=bodies, site_names=sites, camera_names=cams)
+        added_sites=tuple(added), added_cameras=tuple(cams_added), body_names=bodies,
+        site_names=sites, camera_names=cams)

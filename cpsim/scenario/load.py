@@ -386,10 +386,10 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
     extra = {name: chk.table(name, raw[name], fields) for name, fields in EXTRA_TABLES.items()
              if name in raw}
     for name in extra:
-        for role in EXTRA_ROLES.get(name, ()):
-            if not robot.has_role(role):
+        for what, role in EXTRA_ROLES.get(name, ()):
+            if not robot.has_role(role, what):
                 raise ScenarioError(f"{source}: [{name}]: robot {robot.name} has no "
-                                    f"{role!r} role, which [{name}] needs")
+                                    f"{role!r} {what} role, which [{name}] needs")
     return Scenario(run=run, policy=policy, coupling=tables["coupling"],
                     control=tables["control"], model=tables["model"],
                     metrics=tables["metrics"], perturbations=tuple(perts), expect=expect,

@@ -113,7 +113,7 @@ TABLES: dict[str, dict[str, Field]] = {
 EXTRA_TABLES: dict[str, dict[str, Field]] = {}
 #: Roles of the robot an optional table needs (e.g. [vision] needs the eyes): a scenario on a
 #: robot without them is refused with one line naming the role.
-EXTRA_ROLES: dict[str, tuple[str, ...]] = {}
+EXTRA_ROLES: dict[str, tuple[tuple[str, str], ...]] = {}  # table -> ((what, role), ...)
 
 #: Metrics that [expect] may bound and golden files keep, with the direction in which they
 #: get better ("equal": neither; "effect": a perturbation's intended effect, e.g. the delay of

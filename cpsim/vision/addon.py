@@ -150,7 +150,9 @@ class VisionAddon(Addon):
 
         # Start looking at the middle of the reaching workspace (where a ball is expected).
         _, points = robot.reach_targets()
-        self.gaze = GazeController(robot) if v["gaze"] else None
+        # A robot without eye and neck joints (the G1) keeps a fixed gaze.
+        movable = all(r in robot.spec.roles for r in ("eyes", "neck"))
+        self.gaze = GazeController(robot) if v["gaze"] and movable else None
         held = sim.controller.posture.copy()
         if self.gaze is not None:
             held = look_at(robot, held, points.mean(axis=0), self.cam, self.gaze)

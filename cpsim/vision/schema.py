@@ -49,7 +49,8 @@ VISION: dict[str, Field] = {
                           "is reported lost.", min=0.0, exclusive_min=True),
     "goal_update_m": Field("float", 0.003, "m", "The goal is recomputed (IK) when the estimate "
                            "moves more than this.", min=0.0),
-    "gaze": Field("bool", True, doc="Turn the eyes and neck to keep the ball centred."),
+    "gaze": Field("bool", True, doc="Turn the eyes and neck to keep the ball centred (on a "
+                  "robot without eye and neck joints, e.g. the G1, the gaze stays fixed)."),
     "move_at_s": Field("float", None, "s", "When the ball starts to move (default: never)."),
     "move_to_m": Field("floats", None, "m", "Where the ball moves to, world frame.", length=3),
     "move_by_m": Field("floats", None, "m", "Displacement of the ball (instead of move_to_m).",
@@ -63,8 +64,10 @@ VISION: dict[str, Field] = {
 }
 
 EXTRA_TABLES["vision"] = VISION
-#: The gaze needs the eyes (pan/tilt per eye) and the neck; the stereo pair, the eye cameras.
-EXTRA_ROLES["vision"] = ("eyes", "neck", "right_eye", "left_eye")
+#: The stereo pair: the eye cameras and the bodies carrying them. (The gaze turns the eyes and
+#: neck of a robot that has them; on one without, the pair keeps a fixed gaze.)
+EXTRA_ROLES["vision"] = (("camera", "right_eye"), ("camera", "left_eye"),
+                         ("body", "right_eye"), ("body", "left_eye"))
 
 #: Vision metrics that golden files and [expect] may bound (all better when lower).
 VISION_METRICS: tuple[str, ...] = ("ball_estimate_error_m", "ball_estimate_rms_m",
