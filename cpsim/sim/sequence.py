@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from cpsim import constants
 from cpsim.policy_setup import resolve_goal
 from cpsim.sim.addons import ADDONS, Addon
 
@@ -52,7 +51,7 @@ class Sequence(Addon):
         self.dt = sim.dt
         self.err = np.full((sim.n_ticks, len(self.items)), np.nan)
         self.scratch = mujoco.MjData(sim.model)
-        self.site = sim.model.site(constants.R_FINGERTIP).id
+        self.site = sim.model.site(sim.robot.spec.site("right_fingertip")).id
         # The nominal plan replays the goal schedule the same way (restart or set_goal).
         sim.goal_restarts = self.restart
 

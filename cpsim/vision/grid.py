@@ -15,13 +15,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from cpsim import constants
 from cpsim.robot import load_robot
+from cpsim.robots import load_spec
+from cpsim.robots.build import scene_spec
 
 
 def grid_targets() -> tuple[np.ndarray, np.ndarray]:
     """Names (25, 2) [cm] and points (25, 3) [m] of the reaching grid."""
-    robot = load_robot(mujoco.MjSpec.from_file(str(constants.SCENE_XML)))
+    robot = load_robot(scene_spec(load_spec("db")))
     return robot.reach_targets()
 
 
@@ -56,14 +57,14 @@ def fixed_eyes_visibility() -> list[dict[str, Any]]:
 
     sc = scenario_from_dict({"vision": {"gaze": False}})
     addon = VisionAddon(sc.extra["vision"], sc)
-    spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
+    spec = scene_spec(load_spec("db"))
     addon.build(spec)
     robot = load_robot(spec)
     m, d = robot.mj_model, robot.mj_data
     cams = {e: m.camera(EYE_CAM[e]).id for e in CAMERAS}
     names, points = robot.reach_targets()
     d.qpos[robot.qpos_adr] = look_at(robot, robot.home_q, points.mean(axis=0), cams)
-    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(constants.PELVIS).id
+    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(load_spec("db").base).id
     w, h, r = sc.extra["vision"]["width"], sc.extra["vision"]["height"], \
         sc.extra["vision"]["ball_radius_m"]
     renderer = EyeRenderer(m, w, h)
@@ -101,7 +102,7 @@ def stereo_frame_cost_ms(blocks: int = 5, n: int = 20) -> dict[str, float]:
     sc = scenario_from_dict({"vision": {}})
     v = sc.extra["vision"]
     addon = VisionAddon(v, sc)
-    spec = mujoco.MjSpec.from_file(str(constants.SCENE_XML))
+    spec = scene_spec(load_spec("db"))
     addon.build(spec)
     robot = load_robot(spec)
     m, d = robot.mj_model, robot.mj_data
