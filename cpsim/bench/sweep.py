@@ -70,7 +70,7 @@ def _one_worker(runs: list, repeats: int) -> dict[str, Any]:
     control-loop time of its runs (each run's own ``loop_s``), and the worker's cache hits."""
     from cpsim.sweep.execute import dask_client, run_dask, warm_up
 
-    walls, loops = [], []
+    walls, loops, runs_s = [], [], []
     with dask_client(workers=1) as client:
         client.wait_for_workers(1)
         client.run(warm_up, runs[0].scenario)
@@ -80,10 +80,11 @@ def _one_worker(runs: list, repeats: int) -> dict[str, Any]:
             run_dask(runs, rows.append, client)
             walls.append(time.perf_counter() - t0)
             loops.append(float(np.mean([r["loop_s"] for r in rows])))
+            runs_s.append(float(np.mean([r["wall_s"] for r in rows])))
         hits = next(iter(client.run(_cache_hits).values()))
     best = int(np.argmin(walls))
-    return {"per_run": walls[best] / len(runs), "loop": loops[best], "walls": walls,
-            "hits": hits}
+    return {"per_run": walls[best] / len(runs), "loop": loops[best], "run": runs_s[best],
+            "walls": walls, "hits": hits}
 
 
 def _spec(duration_s: float) -> Any:
@@ -190,8 +191,10 @@ def run(quick: bool) -> list[dict]:
          (one["per_run"] - one["loop"]) / one["loop"], "unit": "x", "target": 0.25,
          "better": "lower", "note": f"one-worker Dask sweep: {one['per_run'] * 1e3:.1f} ms per "
          f"run (best of {', '.join(f'{t:.2f}' for t in one['walls'])} s for {n} runs), of which "
-         f"the control loop {one['loop'] * 1e3:.1f} ms (mean); set-up, nominal plan, metrics "
-         f"and Dask are the rest. Cache hits on the worker: {one['hits']}"},
+         f"the control loop {one['loop'] * 1e3:.1f} ms (mean), the rest of the run (set-up, "
+         f"nominal plan, metrics) {(one['run'] - one['loop']) * 1e3:.1f} ms, Dask "
+         f"{(one['per_run'] - one['run']) * 1e3:.1f} ms; cache hits on the worker: "
+         f"{one['hits']}"},
         {"section": SECTION, "name": "sweep runs per second per worker",
          "value": 1.0 / one["per_run"], "unit": "1/s", "better": "higher",
          "note": f"one-worker Dask sweep; loop-bound limit 1 / loop time = "
