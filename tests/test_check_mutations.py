@@ -30,7 +30,7 @@ MUTATIONS = [
     ("sensor_delay", "delay 1 ms", "delay_s = 0.05", "delay_s = 0.001"),
     ("mass_mismatch", "mass_scale = 1", "mass_scale = 1.1", "mass_scale = 1.0"),
     ("weak_actuator", "weak actuator at full strength",
-     "torque_limit_nm = 7.0", "torque_limit_nm = 150.0"),
+     "torque_limit_fraction = 0.04666666666666667", "torque_limit_fraction = 1.0"),
     ("goal_switch", "goal switch removed", '[[perturbation]]\nkind = "goal_switch"\n'
      'label = "new target"\nstart_s = 0.8\ntarget = [20, 20]\n', ""),
     ("obstacle", "obstacle moved away",
@@ -42,6 +42,18 @@ MUTATIONS = [
     ("ball_occluded", "occlusion 30 times shorter", "occlude_s = [0.5, 1.3]",
      "occlude_s = [0.5, 0.527]"),
     ("reach_moving_ball", "the ball does not jump", "move_at_s = 0.9", "move_at_s = 3.9"),
+    ("subgoals_timing", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
+     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+    ("subgoals_reached", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
+     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+    ("subgoals_timing", "hold moved after the movement",
+     "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
+    ("subgoals_reached", "hold moved after the movement",
+     "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
+    ("subgoals_reached", "mode timing", 'mode = "reached"', 'mode = "timing"'),
+    ("avoid_sphere", "avoidance gain 0", "gain = 20.0", "gain = 0.0"),
+    ("avoid_sphere", "sphere moved off the path",
+     "pos_m = [0.611, -0.192, 1.092]", "pos_m = [0.611, -0.492, 1.092]"),
 ]
 
 

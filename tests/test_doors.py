@@ -330,8 +330,8 @@ def test_resume_reruns_torn_and_invalid_rows_and_says_so(tiny_sweep, tmp_path, c
     (out / RESULTS_CSV).write_text(lines[0] + torn + ",".join(fields) + "\n")
     assert main(["sweep", str(tiny_sweep), "--out", str(out), "--serial", "--resume"]) == 0
     err = capsys.readouterr().err
-    assert "line 2 (run " in err and "7 fields for 23 columns: dropped; the run is done again" \
-        in err
+    assert "line 2 (run " in err and \
+        f"7 fields for {len(cols)} columns: dropped; the run is done again" in err
     assert "line 3 (run " in err and "an ok row without tracking_max_rad" in err
     back = read_results(out / RESULTS_CSV)
     assert sorted(r["run_id"] for r in back) == sorted(good)  # each run once, again complete

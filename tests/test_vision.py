@@ -12,16 +12,19 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import cpsim.vision  # noqa: E402,F401  (registers [vision])
-from cpsim import constants as C  # noqa: E402
 from cpsim.errors import InputError, ScenarioError  # noqa: E402
 from cpsim.robot import load_robot  # noqa: E402
+from cpsim.robots import load_spec  # noqa: E402
 from cpsim.scenario import scenario_from_dict  # noqa: E402
-from cpsim.vision.addon import BALL_BODY, CAMERAS, EYE_CAM, VisionAddon  # noqa: E402
+from cpsim.vision.addon import BALL_BODY, CAMERAS, VisionAddon  # noqa: E402
 from cpsim.vision.cameras import EyeRenderer, PinholeCamera, camera_at  # noqa: E402
 from cpsim.vision.gaze import look_at  # noqa: E402
 from cpsim.vision.segment import ColourThreshold, detect, hsv  # noqa: E402
 from cpsim.vision.tracker import AMBIGUOUS, HELD, LOST, SEARCHING, TRACKING, Tracker  # noqa: E402
 from cpsim.vision.triangulate import triangulate  # noqa: E402
+
+DB = load_spec("db")
+EYE_CAM = {e: DB.camera(f"{e}_eye") for e in CAMERAS}
 
 
 def _cam(pos=(0.0, 0.0, 0.0), yaw=0.0) -> PinholeCamera:
@@ -138,7 +141,7 @@ def test_vision_table_is_validated():
 def eye_scene():
     sc = scenario_from_dict({"vision": {}})
     addon = VisionAddon(sc.extra["vision"], sc)
-    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    spec = mujoco.MjSpec.from_file(str(DB.scene))
     addon.build(spec)
     robot = load_robot(spec)
     renderer = EyeRenderer(robot.mj_model, 320, 240)
@@ -278,7 +281,7 @@ def distractor_scene():
         {"pos_m": [0.70, -0.05, 1.55], "radius_m": 0.06},
         {"pos_m": [0.62, -0.40, 1.70], "radius_m": 0.04, "colour": [1.0, 0.45, 0.05]}]}})
     addon = VisionAddon(sc.extra["vision"], sc)
-    spec = mujoco.MjSpec.from_file(str(C.SCENE_XML))
+    spec = mujoco.MjSpec.from_file(str(DB.scene))
     addon.build(spec)
     robot = load_robot(spec)
     renderer = EyeRenderer(robot.mj_model, 320, 240)
@@ -318,7 +321,7 @@ def test_stereo_keeps_the_ball_among_distractors_and_segmentation_agrees(distrac
     assert errs[0] < 0.005 and errs[1] > 0.1
     best = min(cands, key=lambda c: np.linalg.norm(c.point - ball))
     g = m.geom(BALL_GEOM).id
-    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(C.PELVIS).id
+    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(DB.base).id
     for e, det in (("right", best.right), ("left", best.left)):
         prec, rec = detection_scores(labels[e], det.label, segs[e], g)
         assert prec == 1.0 and rec > 0.97, (prec, rec)
@@ -339,7 +342,7 @@ def test_ground_truth_tells_patch_and_edge_apart(distractor_scene):
     ball = np.array([0.65, -0.22, 1.60])
     m, d, cams = _view(robot, ball, ball)
     g = m.geom(BALL_GEOM).id
-    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(C.PELVIS).id
+    robot_geoms = m.body_rootid[m.geom_bodyid] == m.body(DB.base).id
     for name in ("vision_r_eye_patch", "vision_l_eye_patch"):
         robot_geoms[m.geom(name).id] = False
     cam = camera_at(m, d, cams["right"], 320, 240)

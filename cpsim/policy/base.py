@@ -315,6 +315,34 @@ class Policy(abc.ABC):
         self._set_goal_rows(self._S, self._S[K.R_START].copy(), gl)
         self._refresh()
 
+    def restart(self, goal: Any) -> None:
+        """Begin a new movement towards ``goal`` (absolute, (n_dof,) [rad]) from where the plan
+        is now: the phase starts again from its onset, the planned position and velocity carry
+        on (the velocity state is set so that the new movement starts at the plan's current
+        y'; under coupling, the internal v of a held plan can be far from it). A subgoal of a
+        sequence is fed this way (:mod:`cpsim.sim.sequence`); ``set_goal`` keeps the phase."""
+        gl = as_vector(goal, self.n_dof, "goal")
+        S = self._S
+        here, yd, u = S[K.R_OY].copy(), S[K.R_OYD].copy(), S[K.R_U].copy()
+        S[:] = 0.0
+        self._init_phase(S)
+        self._set_goal_rows(S, here, gl)
+        S[K.R_U] = u
+        self._refresh()  # f at the new phase
+        S[K.R_V] = self._velocity_state(S, yd - u)
+        self._refresh()
+
+    @abc.abstractmethod
+    def _velocity_state(self, S: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """The velocity row (v, or z) whose uncoupled y' is ``yd`` at the phase in S."""
+
+    @property
+    def repulsion(self) -> np.ndarray:
+        """The extra velocity term u of eq. (2), y' = ... + u [rad/s], (n_dof,): a writable
+        view, held over every step until changed (the ``avoid`` coupling sets it each tick;
+        where it is 0 nothing is added). ``reset`` sets it to 0."""
+        return self._S[K.R_U]
+
     def step(self, dt: float, y_actual: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance the plan by dt [s] and return desired (y, yd, ydd), each (n_dof,), absolute.
 

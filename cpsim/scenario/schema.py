@@ -6,6 +6,9 @@ This table is the single source of truth: the loader validates against it and
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from cpsim.fields import REQUIRED, Field
 from cpsim.kinds import KINDS
 from cpsim.limits import MAX_BASIS, MAX_DURATION_S
@@ -89,6 +92,13 @@ METRICS = {
                           "this close to it.", min=0.0, exclusive_min=True),
 }
 
+ROBOT = {
+    "name": Field("str", "db", doc="The robot: a shipped robot's name (`cpsim robot list`) or "
+                  "a robot folder (docs/robots.md); `--robot` on the command line overrides "
+                  "it. Joints, bodies and sites may be named by role (e.g. `right_arm[0:4]`, "
+                  "`right_hand`) or by the robot's own names."),
+}
+
 # Perturbations: keys common to every kind, then each kind's own (from the registry of kinds,
 # cpsim.kinds: a kind's module owns its fields).
 PERTURBATION_COMMON = {
@@ -112,6 +122,17 @@ TABLES: dict[str, dict[str, Field]] = {
 #: Optional tables: present only when a scenario uses the part (runner addons, see
 #: ``cpsim.sim.addons.Addon``). A module that adds one registers its fields here.
 EXTRA_TABLES: dict[str, dict[str, Field]] = {}
+#: Arrays of tables of optional parts (``[[subgoal]]``): name -> (the optional table the list
+#: belongs to, the fields of one item). The loader puts the validated list into that table
+#: under the same name (the table's defaults filled in when only the list is given).
+EXTRA_LISTS: dict[str, tuple[str, dict[str, Field]]] = {}
+#: Cross-checks of an optional table against the rest of the scenario, by table name:
+#: ``check(checks, table, tables, perturbations)`` raises the loader's one-line error
+#: (``checks`` as a kind's, see cpsim.kinds.base.Checks; ``tables`` the validated [run] ...).
+EXTRA_CHECKS: dict[str, Callable[..., Any]] = {}
+#: Roles of the robot an optional table needs (e.g. [vision] needs the eyes): a scenario on a
+#: robot without them is refused with one line naming the role.
+EXTRA_ROLES: dict[str, tuple[tuple[str, str], ...]] = {}  # table -> ((what, role), ...)
 
 #: Metrics that [expect] may bound and golden files keep, with the direction in which they
 #: get better ("equal": neither; "effect": a perturbation's intended effect, e.g. the delay of

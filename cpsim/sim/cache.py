@@ -34,7 +34,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cpsim import constants
 from cpsim.kinds import Kind
 from cpsim.policy_setup import build_policy
 from cpsim.sim.addons import Addon
@@ -76,8 +75,9 @@ def _file_stamp(path: Any) -> list:
 
 def scene_key(scenario: Scenario, kinds: list[Kind], addons: list[Addon]) -> str:
     """Everything the compiled scene and the robot are made from, as one string."""
-    # The shipped scene file is part of the package (a process does not see it change).
-    parts: list[Any] = [str(constants.SCENE_XML)]
+    # The robot's scene files are part of its folder (scenario.robot, among the fields below;
+    # a process does not see them change).
+    parts: list[Any] = []
     for kind in kinds:
         if type(kind).build is not Kind.build:
             p = kind.p

@@ -6,7 +6,7 @@ can validate a [vision] table without MuJoCo rendering.
 
 from __future__ import annotations
 
-from cpsim.scenario.schema import EXTRA_TABLES, METRIC_DIRECTIONS, REQUIRED, Field
+from cpsim.scenario.schema import EXTRA_ROLES, EXTRA_TABLES, METRIC_DIRECTIONS, REQUIRED, Field
 
 #: Keys of each item of ``[vision] distractors``.
 DISTRACTOR: dict[str, Field] = {
@@ -59,7 +59,8 @@ VISION: dict[str, Field] = {
     "goal_update_m": Field("float", 0.003, "m", "The goal is recomputed (IK) when the estimate "
                            "moves more than this.", min=0.0),
     "gaze": Field("bool", True, doc="Turn the eyes and neck to find the ball and keep it "
-                  "centred; false: the eyes stay fixed on the middle of the workspace."),
+                  "centred; false: the eyes stay fixed on the middle of the workspace (on a "
+                  "robot without eye and neck joints, e.g. the G1, the gaze stays fixed)."),
     "search_after_s": Field("float", 0.8, "s", "After the target is declared lost, the eyes "
                             "keep looking at the last estimate this long before they search.",
                             min=0.0),
@@ -82,6 +83,10 @@ VISION: dict[str, Field] = {
 }
 
 EXTRA_TABLES["vision"] = VISION
+#: The stereo pair: the eye cameras and the bodies carrying them. (The gaze turns the eyes and
+#: neck of a robot that has them; on one without, the pair keeps a fixed gaze.)
+EXTRA_ROLES["vision"] = (("camera", "right_eye"), ("camera", "left_eye"),
+                         ("body", "right_eye"), ("body", "left_eye"))
 
 #: Vision metrics that golden files and [expect] may bound (all better when lower).
 VISION_METRICS: tuple[str, ...] = ("ball_estimate_error_m", "ball_estimate_rms_m",
