@@ -43,6 +43,7 @@ SEQUENCE = [
     ("hold", {"run.duration_s": 1.0, "perturbation.0.stop_s": 1.0}, 0, True),
     ("hold", {"run.duration_s": 1.6}, 0, True),
     ("mass_mismatch", {"run.duration_s": 1.0}, 0, True),  # another scene, own model
+    ("reach", {"run.duration_s": 1.0, "robot.name": "g1"}, 0, True),  # another robot
     # The demo is seeded by run.seed (as a sweep's seeds set it).
     ("reach_human", {"run.duration_s": 1.0, "run.seed": 1}, None, True),
     ("reach_human", {"run.duration_s": 1.0, "run.seed": 2}, None, True),
@@ -60,8 +61,8 @@ def test_cached_runs_are_bit_identical_to_fresh_runs():
     assert cache.hits["scene"] >= 6 and cache.hits["policy"] >= 4
     assert cache.hits["nominal"] >= 2
     # Scenes: the bare scene (push, reach_human and sensor_noise add nothing to it), the
-    # obstacle's, the hold's (its anchor and weld) and the heavier model of mass_mismatch.
-    assert cache.misses["scene"] == 4
+    # obstacle's, the hold's (its anchor and weld), the heavier model of mass_mismatch, the G1.
+    assert cache.misses["scene"] == 5
     assert len(cache.policies) == cache.misses["policy"]
 
 

@@ -219,7 +219,7 @@ class CachedSimulation(Simulation):
         c = self.scenario.coupling
         digest = hashlib.sha1(np.ascontiguousarray(goals).tobytes()).hexdigest()
         return _json([self._policy_key, c["alpha_py"], c["alpha_pr"], self.dt,
-                      goals.shape, digest])
+                      self.goal_restarts, goals.shape, digest])
 
     def _nominal(self, goals: np.ndarray) -> dict[str, np.ndarray]:
         key = self._nominal_key(goals)
