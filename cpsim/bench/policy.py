@@ -89,19 +89,6 @@ def _first_call_s(cache_dir: str) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def _first_run_s(cache_dir: str) -> float:
-    """Wall time of ``cpsim run hold`` in a fresh interpreter with an empty numba cache [s]
-    (import, compile, the 4 s run and its outputs), as in a fresh checkout."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
-    with tempfile.TemporaryDirectory() as out:
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "cpsim.cli", "run", "hold", "--out", out],
-                       env=env, check=True, capture_output=True, text=True, timeout=900, cwd=out)
-        return time.perf_counter() - t0
-
-
 def _peer_movement_primitives(t, y, n_steps, repeats) -> tuple[float, float, str]:
     from movement_primitives.dmp import DMP
 
@@ -241,13 +228,7 @@ def run(quick: bool) -> list[dict]:
                          note="same, cache=True files present"))
     except (subprocess.SubprocessError, OSError, ValueError) as exc:
         rows.append(_row("numba first call, cold cache", float("nan"), "s", note=f"failed: {exc}"))
-    try:
-        with tempfile.TemporaryDirectory() as d:
-            rows.append(_row("first run, cold numba cache", _first_run_s(d), "s", 8.0,
-                             note="cpsim run hold in a fresh interpreter, empty numba cache "
-                             "(a fresh checkout), compile included"))
-    except (subprocess.SubprocessError, OSError) as exc:
-        rows.append(_row("first run, cold numba cache", float("nan"), "s", note=f"failed: {exc}"))
+    # (The whole first `cpsim run hold` is the loop section's row "first run, cold numba cache".)
 
     # --- peers
     for label, fn, ours_err, ours_step in (

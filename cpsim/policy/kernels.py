@@ -785,10 +785,13 @@ def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
     compiled stepper: a first run compiles one)."""
     n = S.shape[1]
     ya = np.zeros(n)
-    outputs_numba(kind, S, W, CH, Q, P, ya, 0)
+    # A run-time 0, not the literal: numba compiles a literal argument as a version of its own,
+    # so ``0`` here would compile the big step a second time on a first run (~7 s).
+    free = n - n
+    outputs_numba(kind, S, W, CH, Q, P, ya, free)
     for i in range(n_steps + 1):
         if i > 0:
-            step_numba(kind, S, W, CH, Q, P, dt, ya, 0, method)
+            step_numba(kind, S, W, CH, Q, P, dt, ya, free, method)
         for j in range(n):
             Y[i, j] = S[R_OY, j]
             YD[i, j] = S[R_OYD, j]
