@@ -43,9 +43,9 @@ MUTATIONS = [
      "occlude_s = [0.5, 0.527]"),
     ("reach_moving_ball", "the ball does not jump", "move_at_s = 0.9", "move_at_s = 3.9"),
     ("subgoals_timing", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
-     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+     'site = "right_hand"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
     ("subgoals_reached", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
-     'site = "r_palm_site"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
+     'site = "right_hand"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
     ("subgoals_timing", "hold moved after the movement",
      "start_s = 2.0\nstop_s = 3.5", "start_s = 7.0\nstop_s = 7.4"),
     ("subgoals_reached", "hold moved after the movement",

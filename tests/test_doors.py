@@ -150,7 +150,11 @@ def test_a_truncated_dataset_is_refused_before_reproduce_makes_its_folder(tmp_pa
 # -- foreign content ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("edit, needle", [
-    (lambda z: z.update(q=z["q"][:, :3]), "q is float64 (4, 3), not float (4, 30)"),
+    (lambda z: z.update(q=z["q"][:, :3]), "q is float64 (4, 3), not float64 (4, 30)"),
+    (lambda z: z.update(q=z["q"].astype(np.float32)), "q is float32 (4, 30), not float64"),
+    # a healthy run's log holding NaN has been edited: its metrics would pass as healthy
+    (lambda z: z["q"].__setitem__((2, 0), np.nan), "q holds NaN or inf while meta.diverged is "
+     "false"),
     (lambda z: z.pop("tau"), "tau is missing"),
     (lambda z: z.update(saturated=z["saturated"].astype(float)), "saturated is float64"),
     (lambda z: z.update(t=z["t"] * 1e6), "t is not the times of 4 steps"),

@@ -213,3 +213,21 @@ def test_metrics_json_is_strict_when_values_do_not_exist(tmp_path):
     assert m["time_to_goal_s"] is None and m["goal_reached"] is False
     assert m["post_release_peak_speed_rad_s"] is None
     assert os.path.getsize(out / "metrics.json") > 0
+
+
+def test_a_delay_beyond_the_servos_margin_is_refused_at_load():
+    from cpsim.errors import ScenarioError
+    from cpsim.kinds.sensor import delay_margin_s
+
+    # Phase margin over crossover of the PD loop; 12.9 ms for omega_n = 50 rad/s, zeta = 1,
+    # between the measured 10 ms (stable) and 20 ms (a saturated limit cycle, goal error 0.5 rad).
+    assert delay_margin_s(50.0, 1.0) == pytest.approx(0.01295, abs=1e-5)
+    assert delay_margin_s(25.0, 1.0) == pytest.approx(2 * delay_margin_s(50.0, 1.0))
+    over = {"perturbation.0.delay_s": 0.05, "perturbation.0.affects": "controller"}
+    with pytest.raises(ScenarioError, match=r"perturbation\[0\]\.delay_s: got 0\.05; allowed: "
+                       r"a delay the servo survives: at most 12\.9 ms for control\.omega_n = "
+                       r"50 rad/s, zeta = 1 \(its delay margin\), or affects = \"policy\""):
+        load_scenario("sensor_delay", over)
+    # on the coupling only it is the shipped scenario; a softer servo bears it too
+    assert load_scenario("sensor_delay").perturbations[0].params["delay_s"] == 0.05
+    load_scenario("sensor_delay", {**over, "control.omega_n": 10.0})

@@ -168,7 +168,10 @@ def cmd_classify(args: argparse.Namespace) -> int:
     for msg in notes:
         sys.stderr.write(f"cpsim: note: {msg}\n")
     for s, best, c in rows:
-        print(f"{s}: {best} (correlation {c:.3f})")
+        if not c > 0:  # a sample with no motion (or none like any class) matches nothing
+            print(f"{s}: no match (best correlation {c:.3f}, with {best})")
+        else:
+            print(f"{s}: {best} (correlation {c:.3f})")
     return 0
 
 

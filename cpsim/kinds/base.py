@@ -33,6 +33,8 @@ class Checks(abc.ABC):
 
     #: Driven joints of the scenario's policy, in DOF order.
     driven: Sequence[str]
+    #: The scenario's validated [control] table (omega_n, zeta).
+    control: dict[str, Any]
 
     @abc.abstractmethod
     def fail(self, key: str, value: Any, allowed: str) -> Exception: ...

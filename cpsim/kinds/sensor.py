@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -11,6 +12,18 @@ from cpsim.kinds.base import Checks, Kind
 
 if TYPE_CHECKING:
     from cpsim.sim.context import HookContext
+
+
+def delay_margin_s(omega_n: float, zeta: float) -> float:
+    """The largest feedback delay [s] the servo e'' + 2 zeta omega_n e' + omega_n^2 e = 0 stays
+    stable under: its phase margin over its crossover frequency.
+
+    The loop (2 zeta omega_n s + omega_n^2) / s^2 crosses |L| = 1 at
+    w_c^2 = omega_n^2 (2 zeta^2 + sqrt(4 zeta^4 + 1)), with phase margin atan(2 zeta w_c /
+    omega_n). For omega_n = 50 rad/s, zeta = 1: 12.9 ms (measured: 10 ms stable, 20 ms not).
+    """
+    wc = omega_n * math.sqrt(2 * zeta ** 2 + math.sqrt(4 * zeta ** 4 + 1))
+    return math.atan(2 * zeta * wc / omega_n) / wc
 
 
 class SensorFault(Kind):
@@ -60,6 +73,14 @@ class SensorFault(Kind):
         if params["noise_rad"] == 0 and params["delay_s"] == 0 and params["dropout"] == 0:
             raise checks.problem(key, "a sensor fault with no effect",
                                  "noise_rad, delay_s or dropout above 0")
+        wn, zeta = checks.control.get("omega_n"), checks.control.get("zeta")
+        if params["affects"] != "policy" and wn and zeta:
+            margin = delay_margin_s(wn, zeta)
+            if params["delay_s"] > margin:
+                raise checks.fail(f"{key}.delay_s", params["delay_s"], "a delay the servo "
+                                  f"survives: at most {margin * 1e3:.1f} ms for control.omega_n "
+                                  f"= {wn:g} rad/s, zeta = {zeta:g} (its delay margin), or "
+                                  'affects = "policy"')
 
     def start(self, ctx: HookContext) -> None:
         prm = self.p.params

@@ -429,7 +429,7 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
                        f"({', '.join(policy['joints'])})")
 
     perts = _perturbations(chk, raw.get("perturbation", []), run["duration_s"],
-                           policy["joints"], robot)
+                           policy["joints"], robot, tables["control"])
     expect = _expectations(chk, raw.get("expect", {}))
     extra = {name: chk.table(name, raw[name], fields) for name, fields in EXTRA_TABLES.items()
              if name in raw}
@@ -455,8 +455,9 @@ def scenario_from_dict(raw: dict[str, Any], *, source: str = "<scenario>",
 class _KindChecks(Checks):
     """The loader's checker as a kind's ``check`` sees it (see cpsim.kinds.base.Checks)."""
 
-    def __init__(self, chk: _Checker, driven: Sequence[str]):
-        self._chk, self.driven = chk, driven
+    def __init__(self, chk: _Checker, driven: Sequence[str],
+                 control: dict[str, Any] | None = None):
+        self._chk, self.driven, self.control = chk, driven, control or {}
 
     def fail(self, key: str, value: Any, allowed: str) -> ScenarioError:
         return self._chk.fail(key, value, allowed)
@@ -469,7 +470,8 @@ class _KindChecks(Checks):
 
 
 def _perturbations(chk: _Checker, raw: Any, duration: float,
-                   joints: Sequence[str], robot: Any) -> list[Perturbation]:
+                   joints: Sequence[str], robot: Any,
+                   control: dict[str, Any] | None = None) -> list[Perturbation]:
     if not isinstance(raw, list):
         raise chk.fail("perturbation", raw, "an array of tables, written [[perturbation]]")
     out: list[Perturbation] = []
@@ -507,7 +509,7 @@ def _perturbations(chk: _Checker, raw: Any, duration: float,
             if stop > duration + 1e-12:
                 raise chk.fail(f"{key}.stop_s", stop, f"a time within the run (<= "
                                f"{duration:g} s)")
-        cls.check(_KindChecks(chk, joints), key, p)
+        cls.check(_KindChecks(chk, joints, control), key, p)
         label = p.pop("label") or f"{kind}{i}"
         out.append(Perturbation(kind=kind, start_s=start, stop_s=stop, label=label,
                                 params=p, index=i))

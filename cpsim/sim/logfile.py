@@ -47,6 +47,8 @@ _ARRAYS = {"q": ("f", "J"), "qd": ("f", "J"), "tau": ("f", "J"), "saturated": ("
 #: Arrays of optional parts, when present: the subgoal sequence's distance of the arm to each
 #: subgoal (n, len(meta.sequence.subgoals)) and the avoid coupling's clearance (n,) [m].
 _OPTIONAL = {"subgoal_error": "S", "clearance_m": None}
+#: Arrays that are finite in every log of a run that did not diverge.
+_FINITE = ("q", "qd", "tau", "plan_y", "plan_yd", "plan_ydd", "nominal_y")
 #: The hand paths, sampled at the ticks ``hand_k`` (fewer rows than the log).
 _HAND = ("hand_xyz", "nominal_hand_xyz")
 
@@ -172,10 +174,15 @@ def check_log(path: Path, log: dict[str, np.ndarray], meta: Any) -> None:
     for key, (kind, w) in _ARRAYS.items():
         a = log.get(key)
         want = (n,) if w is None else (n, widths[w])
-        if a is None or a.shape != want or a.dtype.kind != kind:
+        if a is None or a.shape != want or a.dtype.kind != kind or (
+                kind == "f" and a.dtype != np.float64):
             got = "missing" if a is None else f"{a.dtype} {a.shape}"
-            raise _fail(path, f"{key} is {got}, not {'float' if kind == 'f' else 'bool'} "
+            raise _fail(path, f"{key} is {got}, not {'float64' if kind == 'f' else 'bool'} "
                         f"{want}")
+        # A run stops at its first non-finite state or plan (meta.diverged): a healthy log
+        # holding NaN or inf has been edited, and its metrics would pass as healthy.
+        if kind == "f" and not meta["diverged"] and key in _FINITE and not np.isfinite(a).all():
+            raise _fail(path, f"{key} holds NaN or inf while meta.diverged is false")
     hk = log.get("hand_k")
     if hk is None or hk.dtype.kind not in "iu" or hk.ndim != 1 or not len(hk) or \
             hk.min() < 0 or hk.max() >= n or np.any(np.diff(hk) <= 0):
