@@ -84,6 +84,13 @@ def recording_window(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return y[_moving_part(t, y)[0]]
 
 
+#: Policy form of the character fits: the paper's. The smooth form (the default, for plans a
+#: servo tracks) estimates the demo's derivatives over a window of basis spacings, which rounds
+#: the corners of multi-stroke letters: dmp fits 1.63 % of range on average against 0.54 %
+#: (seed 0, 260 samples; 12 % of them within 0.5 % against 48 %).
+FORM = "paper"
+
+
 def fit_sample(t: np.ndarray, y: np.ndarray, kind: str) -> Policy:
     """The policy of one (prepared) demo; InputError when the kind cannot represent it (cp2001
     and a coordinate whose start equals its goal, the paper's footnote 1). Its FitWarning is
@@ -91,7 +98,7 @@ def fit_sample(t: np.ndarray, y: np.ndarray, kind: str) -> Policy:
     holds the same measure)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FitWarning)
-        return fit(t, y, n_basis=N_BASIS, method=METHOD, kind=kind)
+        return fit(t, y, n_basis=N_BASIS, method=METHOD, kind=kind, form=FORM)
 
 
 def try_fit(t: np.ndarray, y: np.ndarray, kind: str) -> tuple[Policy | None, str]:
