@@ -56,7 +56,9 @@ LOOPS = (("reach", "db"), ("hold", "db"), ("hold", "g1"))
 
 
 def closed_loop_us(scenario: Any, reference: bool = False) -> tuple[float, Any, Any]:
-    """µs per tick of ``Simulation.run`` (excluding set-up and metrics), the result, the sim."""
+    """µs per tick of the control loop alone (``Simulation.loop_time_s``: the ticks, without
+    set-up, the nominal plan and hand paths after them, or metrics), the result, the sim;
+    ``sim.run_time_s`` is the whole ``Simulation.run``."""
     from cpsim.sim import Simulation
 
     sim = Simulation(scenario)
@@ -65,8 +67,8 @@ def closed_loop_us(scenario: Any, reference: bool = False) -> tuple[float, Any, 
         sim.use_kernels = False
     t0 = time.perf_counter()
     res = sim.run()
-    wall = time.perf_counter() - t0
-    return wall / len(res.log["t"]) * 1e6, res, sim
+    sim.run_time_s = time.perf_counter() - t0
+    return sim.loop_time_s / len(res.log["t"]) * 1e6, res, sim
 
 
 def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
@@ -195,12 +197,13 @@ def run(quick: bool) -> list[dict[str, Any]]:
         sc = _scenario(scenario, duration, robot)
         name = scenario if robot == "db" else f"{scenario} [{robot}]"
         closed_loop_us(sc)  # warm-up: numba caches, first-call costs
-        res: dict[str, list[float]] = {"loop": [], "floor": [], "ref": []}
+        res: dict[str, list[float]] = {"loop": [], "floor": [], "ref": [], "after": []}
         dev = 0.0
         result = sim = None
         for i in range(repeats):
             us, result, sim = closed_loop_us(sc)
             res["loop"].append(us)
+            res["after"].append(sim.run_time_s / len(result.log["t"]) * 1e6 - us)
             f_us, f_dev = floor_us(sc, result)
             res["floor"].append(f_us)
             dev = max(dev, f_dev)
@@ -208,13 +211,17 @@ def run(quick: bool) -> list[dict[str, Any]]:
                 res["ref"].append(closed_loop_us(sc, reference=True)[0])
         loop, floor = float(np.median(res["loop"])), float(np.median(res["floor"]))
         ref = float(np.median(res["ref"]))
+        after = float(np.median(res["after"]))
         dt = sim.dt
         extra = (f"{len(sim.kinds)} perturbation(s), coupling {'on' if sim.coupling else 'off'}, "
                  f"{sim.policy.kind} {sim.policy.integrator}, {len(sim.driven)} driven DOF")
         rows += [
             _row(f"{name} floor rnea+mj_step", floor, "us",
                  note="replay of the loop's commands on the same scene: same trajectory"),
-            _row(f"{name} closed loop", loop, "us", note=f"Simulation.run per tick; {extra}"),
+            _row(f"{name} closed loop", loop, "us", note=f"the ticks of Simulation.run; {extra}"),
+            _row(f"{name} nominal plan and hand paths", after, "us", ratio_to=f"{name} closed loop",
+                 note="per tick, after the loop: the nominal plan (the compiled rollout when the "
+                 "goal is constant) and the fingertip paths at 200 Hz, for the fair metrics"),
             _row(f"{name} loop / floor", loop / floor, "x", RATIO_TARGET,
                  note=f"median of {repeats} interleaved runs of {duration:g} s"),
             _row(f"{name} real-time factor", dt / (loop * 1e-6), "x", RTF_TARGET, "higher",
