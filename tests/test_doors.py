@@ -69,7 +69,7 @@ def demo(tmp_path):
 def test_a_scenario_that_is_not_utf8_is_one_line(tmp_path, capsys):
     f = tmp_path / "latin1.toml"
     f.write_bytes('[run]\ndescription = "caf\xe9"\n'.encode("latin-1"))
-    refused(capsys, ["run", f, "--out", tmp_path / "o"], f, "byte 24 is not UTF-8 (0xe9)",
+    assert refused(capsys, ["run", f, "--out", tmp_path / "o"], f, "byte 24 is not UTF-8 (0xe9)",
             "allowed: a UTF-8 TOML file")
     assert not (tmp_path / "o").exists()
 
@@ -77,7 +77,7 @@ def test_a_scenario_that_is_not_utf8_is_one_line(tmp_path, capsys):
 def test_a_sweep_file_that_is_binary_is_one_line(tmp_path, capsys):
     f = tmp_path / "bin.toml"
     f.write_bytes(bytes(range(128, 256)))
-    refused(capsys, ["sweep", f, "--plan"], f, "byte 0 is not UTF-8 (0x80)")
+    assert refused(capsys, ["sweep", f, "--plan"], f, "byte 0 is not UTF-8 (0x80)")
 
 
 def test_a_policy_json_that_is_not_utf8_names_the_byte(tmp_path):
@@ -112,7 +112,7 @@ def test_a_policy_json_with_too_many_basis_functions_is_refused(tmp_path):
 def test_a_demo_csv_that_is_not_utf8_is_one_line(tmp_path, capsys):
     f = tmp_path / "d.csv"
     f.write_bytes(b"t,R_SFE\n0.0,0.1\n# caf\xe9\n")
-    refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], f, "is not UTF-8 (0xe9)")
+    assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], f, "is not UTF-8 (0xe9)")
     assert not (tmp_path / "p.json").exists()
 
 
@@ -128,13 +128,13 @@ def test_truncated_npz_is_one_line_for_render_fit_and_a_scenario(tmp_path, demo,
                                                                   short_log):
     cut = tmp_path / "cut.npz"
     cut.write_bytes(short_log[0].read_bytes()[:300])
-    refused(capsys, ["render", cut, "--out", tmp_path / "v.mp4"], cut,
+    assert refused(capsys, ["render", cut, "--out", tmp_path / "v.mp4"], cut,
             "not a readable log.npz (BadZipFile")
-    refused(capsys, ["fit", cut, "--out", tmp_path / "p.json"], cut, "not a readable NPZ file")
+    assert refused(capsys, ["fit", cut, "--out", tmp_path / "p.json"], cut, "not a readable NPZ file")
     sc = tmp_path / "uses.toml"
     sc.write_text('[run]\nduration_s = 0.2\n[policy]\nsource = "demo"\nfile = "cut.npz"\n'
                   'joints = ["R_SFE", "R_EB"]\n')
-    refused(capsys, ["run", sc, "--out", tmp_path / "o"], "cut.npz", "not a readable NPZ")
+    assert refused(capsys, ["run", sc, "--out", tmp_path / "o"], "cut.npz", "not a readable NPZ")
     assert not (tmp_path / "v.mp4").exists() and not (tmp_path / "o").exists()
 
 
@@ -142,7 +142,7 @@ def test_a_truncated_dataset_is_refused_before_reproduce_makes_its_folder(tmp_pa
     cut = tmp_path / "ds.npz"
     np.savez(cut, t=np.zeros(3))
     cut.write_bytes(cut.read_bytes()[:100])
-    refused(capsys, ["reproduce", "--dataset", cut, "--out", tmp_path / "paper"], cut,
+    assert refused(capsys, ["reproduce", "--dataset", cut, "--out", tmp_path / "paper"], cut,
             "not a cpsim reaching dataset")
     assert not (tmp_path / "paper").exists()
 
@@ -194,17 +194,17 @@ def test_a_demo_csv_with_blank_comment_or_ragged_lines_is_refused(tmp_path, caps
                                                                   needle):
     f = tmp_path / "d.csv"
     f.write_text(text)
-    refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], f, needle)
+    assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], f, needle)
 
 
 def test_a_demo_npz_with_foreign_arrays_is_refused(tmp_path, capsys):
     f = tmp_path / "d.npz"
     np.savez(f, t=np.linspace(0, 1, 5), y=np.array(list("abcde")))
-    refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "y has dtype <U1")
+    assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "y has dtype <U1")
     np.savez(f, t=np.linspace(0, 1, 5), y=np.zeros((4, 2)))
-    refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "t has shape (5,) and y (4, 2)")
+    assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "t has shape (5,) and y (4, 2)")
     np.savez(f, time=np.linspace(0, 1, 5))
-    refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "arrays ['time']")
+    assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "arrays ['time']")
 
 
 # -- sizes --------------------------------------------------------------------------------------
@@ -215,9 +215,9 @@ def test_fit_refuses_absurd_sizes_before_allocating(tmp_path, demo, capsys):
     # no rollout step can ask for 10^9 samples any more.)
     coarse = tmp_path / "coarse.csv"
     coarse.write_text("t,R_SFE\n" + "".join(f"{k * 1e6},{0.1 * k}\n" for k in range(20)))
-    refused(capsys, ["fit", coarse, "--out", out], "the demo lasts 1.9e+07 s; allowed: at most "
+    assert refused(capsys, ["fit", coarse, "--out", out], "the demo lasts 1.9e+07 s; allowed: at most "
             "600 s (the longest run)")
-    refused(capsys, ["fit", demo, "--out", out, "--n-basis", "100000"],
+    assert refused(capsys, ["fit", demo, "--out", out, "--n-basis", "100000"],
             "--n-basis: 100000; allowed: at most 200 (the scenario maximum of policy.n_basis)")
     assert not out.exists()
     # The limit is the schema's: the scenario refuses the same number.
@@ -238,7 +238,7 @@ def test_a_huge_sweep_is_refused_before_it_is_expanded(tmp_path, capsys, vary, n
     f = tmp_path / "big.toml"
     head, _, rest = vary.partition("[[vary]]")
     f.write_text(f'[sweep]\nscenario = "hold"\n{head}' + (f"[[vary]]{rest}" if rest else ""))
-    refused(capsys, ["sweep", f, "--plan"], f, needle)
+    assert refused(capsys, ["sweep", f, "--plan"], f, needle)
 
 
 # -- outputs ------------------------------------------------------------------------------------
@@ -270,21 +270,21 @@ def test_an_unusable_out_is_refused_before_any_simulation(tmp_path, capsys, no_s
     sc = tmp_path / "short.toml"
     sc.write_text(SHORT_RUN)
     (tmp_path / "afile").write_text("x")
-    refused(capsys, ["run", sc, "--out", tmp_path / "afile"], "afile: is a file")
+    assert refused(capsys, ["run", sc, "--out", tmp_path / "afile"], "afile: is a file")
     keep = tmp_path / "mine"
     keep.mkdir()
     (keep / "thesis.tex").write_text("precious")
-    refused(capsys, ["run", sc, "--out", keep], "holds thesis.tex, which cpsim does not write")
+    assert refused(capsys, ["run", sc, "--out", keep], "holds thesis.tex, which cpsim does not write")
     assert (keep / "thesis.tex").read_text() == "precious"
-    refused(capsys, ["run", sc, "--out", tmp_path / "afile" / "sub"], "afile is a file")
-    refused(capsys, ["fit", sc, "--out", tmp_path], "is a folder; allowed: a file path")
+    assert refused(capsys, ["run", sc, "--out", tmp_path / "afile" / "sub"], "afile is a file")
+    assert refused(capsys, ["fit", sc, "--out", tmp_path], "is a folder; allowed: a file path")
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
 def test_an_unwritable_out_is_refused(tmp_path, capsys, no_simulation):
     ro = tmp_path / "ro"
     ro.mkdir(mode=0o500)
-    refused(capsys, ["run", "hold", "--out", ro / "x"], "is not writable")
+    assert refused(capsys, ["run", "hold", "--out", ro / "x"], "is not writable")
 
 
 def test_a_rerun_replaces_the_whole_folder(tmp_path, capsys):
@@ -377,10 +377,10 @@ def test_resume_validates_every_column(tmp_path, edit, why):
 def test_a_sweep_that_cannot_start_leaves_nothing(tiny_sweep, tmp_path, capsys, address,
                                                   needle):
     out = tmp_path / "sw"
-    refused(capsys, ["sweep", tiny_sweep, "--out", out, "--scheduler", address,
+    assert refused(capsys, ["sweep", tiny_sweep, "--out", out, "--scheduler", address,
                      "--connect-timeout", "0.5"], f"--scheduler {address}", needle)
     assert not out.exists()
-    refused(capsys, ["sweep", tiny_sweep, "--out", out, "--connect-timeout", "nan"],
+    assert refused(capsys, ["sweep", tiny_sweep, "--out", out, "--connect-timeout", "nan"],
             "--connect-timeout nan: allowed: seconds > 0")
 
 
@@ -447,13 +447,13 @@ def test_sweep_lists_of_tables_are_refused_not_hashed(tmp_path, capsys, value):
     f = tmp_path / "s.toml"
     for key in ("coupling", "seeds"):
         f.write_text(f'[sweep]\nscenario = "hold"\n{key} = {value}\n')
-        refused(capsys, ["sweep", f, "--plan"], f"sweep.{key}: got")
+        assert refused(capsys, ["sweep", f, "--plan"], f"sweep.{key}: got")
 
 
 def test_a_demo_with_an_absurd_angle_is_refused(tmp_path, demo, capsys):
     lines = demo.read_text().splitlines()
     lines[1] = "0.0,1e308,0.0"  # was a traceback: the fit overflowed to NaN, JSON refused it
     demo.write_text("\n".join(lines) + "\n")
-    refused(capsys, ["fit", demo, "--out", tmp_path / "p.json"],
+    assert refused(capsys, ["fit", demo, "--out", tmp_path / "p.json"],
             "a joint angle of 1e+308 rad; allowed: at most 1000 rad in magnitude")
     assert not (tmp_path / "p.json").exists()

@@ -59,7 +59,10 @@ def test_readme_has_the_blocks_this_test_knows():
 @pytest.mark.parametrize("code", _ids("python"))
 def test_python_block_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, str(README), "exec"), {"__name__": "__readme__"})
+    ns: dict = {"__name__": "__readme__"}
+    exec(compile(code, str(README), "exec"), ns)
+    # it ran to its end: the names the block defines exist
+    assert [k for k in ns if not k.startswith("__")]
 
 
 def _commands(text: str) -> list[str]:
