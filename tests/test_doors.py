@@ -130,7 +130,8 @@ def test_truncated_npz_is_one_line_for_render_fit_and_a_scenario(tmp_path, demo,
     cut.write_bytes(short_log[0].read_bytes()[:300])
     assert refused(capsys, ["render", cut, "--out", tmp_path / "v.mp4"], cut,
             "not a readable log.npz (BadZipFile")
-    assert refused(capsys, ["fit", cut, "--out", tmp_path / "p.json"], cut, "not a readable NPZ file")
+    assert refused(capsys,
+                   ["fit", cut, "--out", tmp_path / "p.json"], cut, "not a readable NPZ file")
     sc = tmp_path / "uses.toml"
     sc.write_text('[run]\nduration_s = 0.2\n[policy]\nsource = "demo"\nfile = "cut.npz"\n'
                   'joints = ["R_SFE", "R_EB"]\n')
@@ -202,7 +203,8 @@ def test_a_demo_npz_with_foreign_arrays_is_refused(tmp_path, capsys):
     np.savez(f, t=np.linspace(0, 1, 5), y=np.array(list("abcde")))
     assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "y has dtype <U1")
     np.savez(f, t=np.linspace(0, 1, 5), y=np.zeros((4, 2)))
-    assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "t has shape (5,) and y (4, 2)")
+    assert refused(capsys,
+                   ["fit", f, "--out", tmp_path / "p.json"], "t has shape (5,) and y (4, 2)")
     np.savez(f, time=np.linspace(0, 1, 5))
     assert refused(capsys, ["fit", f, "--out", tmp_path / "p.json"], "arrays ['time']")
 
@@ -215,7 +217,8 @@ def test_fit_refuses_absurd_sizes_before_allocating(tmp_path, demo, capsys):
     # no rollout step can ask for 10^9 samples any more.)
     coarse = tmp_path / "coarse.csv"
     coarse.write_text("t,R_SFE\n" + "".join(f"{k * 1e6},{0.1 * k}\n" for k in range(20)))
-    assert refused(capsys, ["fit", coarse, "--out", out], "the demo lasts 1.9e+07 s; allowed: at most "
+    assert refused(capsys,
+                   ["fit", coarse, "--out", out], "the demo lasts 1.9e+07 s; allowed: at most "
             "600 s (the longest run)")
     assert refused(capsys, ["fit", demo, "--out", out, "--n-basis", "100000"],
             "--n-basis: 100000; allowed: at most 200 (the scenario maximum of policy.n_basis)")
@@ -274,7 +277,8 @@ def test_an_unusable_out_is_refused_before_any_simulation(tmp_path, capsys, no_s
     keep = tmp_path / "mine"
     keep.mkdir()
     (keep / "thesis.tex").write_text("precious")
-    assert refused(capsys, ["run", sc, "--out", keep], "holds thesis.tex, which cpsim does not write")
+    assert refused(capsys,
+                   ["run", sc, "--out", keep], "holds thesis.tex, which cpsim does not write")
     assert (keep / "thesis.tex").read_text() == "precious"
     assert refused(capsys, ["run", sc, "--out", tmp_path / "afile" / "sub"], "afile is a file")
     assert refused(capsys, ["fit", sc, "--out", tmp_path], "is a folder; allowed: a file path")
