@@ -46,6 +46,9 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
         ax.plot(t, log["plan_y"][:, i], color="tab:blue", lw=1.6, label="plan y")
         ax.plot(t, log["q"][:, didx[i]], color="k", lw=1.0, ls="--", label="actual q")
         ax.plot(t, log["goal"][:, i], color="tab:green", lw=0.8, ls=":", label="goal g")
+        if "nominal_y" in log:  # what the coupling cannot move: the fair metrics' reference
+            ax.plot(t, log["nominal_y"][:, i], color="0.55", lw=0.9, ls="-.",
+                    label="nominal plan")
         ax.set_ylabel(f"{name}\n[rad]")
         shade_perturbations(ax, perts, label=(i == 0))
         if i == 0:
