@@ -77,13 +77,18 @@ def ik_goal(robot: Robot, joints: list[str], xyz_by_arm: dict[str, np.ndarray],
 
 
 def resolve_goal(table: dict[str, Any], scenario: Scenario, robot: Robot,
-                 default: np.ndarray | None, ik_memo: dict | None = None
+                 default: np.ndarray | None, ik_memo: dict | None = None, key: str = "policy"
                  ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Goal angles and the right-arm Cartesian target from ``goal``/``target``/``target_xyz``."""
+    """Goal angles and the right-arm Cartesian target from ``goal``/``target``/``target_xyz``.
+
+    A ``goal`` outside the driven joints' ranges is refused (``key`` names its table in the
+    message): the arm could never reach it, and the plan would run on towards it."""
     joints = scenario.policy["joints"]
     arms = sorted({arm_of(robot, j) for j in joints})
     if table.get("goal") is not None:
-        return np.asarray(table["goal"], float), None
+        goal = np.asarray(table["goal"], float)
+        check_in_range(robot, joints, goal, f"{scenario.source}: {key}.goal")
+        return goal, None
     if table.get("target_xyz") is not None:
         xyz = np.asarray(table["target_xyz"], float)
         by_arm = {a: (xyz if a == "right" else mirror(robot, xyz)) for a in arms}
@@ -94,6 +99,22 @@ def resolve_goal(table: dict[str, Any], scenario: Scenario, robot: Robot,
     if default is None:
         raise AssertionError("a goal must be resolvable")  # the loader guarantees a default
     return default, None
+
+
+#: Slack of the joint-range check of a goal [rad] (a goal given at a limit, rounded).
+RANGE_SLACK_RAD = 1e-6
+
+
+def check_in_range(robot: Robot, joints: list[str], goal: np.ndarray, where: str) -> None:
+    """ScenarioError unless each angle of ``goal`` lies within its (limited) joint's range."""
+    idx = [robot.joint_index(j) for j in joints]
+    lo, hi = robot.lower[idx], robot.upper[idx]
+    limited = lo < hi  # MuJoCo gives an unlimited joint the range [0, 0]
+    bad = limited & ((goal < lo - RANGE_SLACK_RAD) | (goal > hi + RANGE_SLACK_RAD))
+    if bad.any():
+        ranges = ", ".join(f"{joints[i]} [{lo[i]:.3g}, {hi[i]:.3g}]" for i in np.flatnonzero(bad))
+        raise ScenarioError(f"{where}: got {np.round(goal, 4).tolist()}; allowed: angles within "
+                            f"the joints' ranges ({ranges} rad)")
 
 
 def build_policy(scenario: Scenario, robot: Robot, ik_memo: dict | None = None

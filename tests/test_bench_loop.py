@@ -22,10 +22,12 @@ from cpsim.scenario import load_scenario
 from cpsim.sim import Simulation
 
 
-def _both(sc):
+def _both(sc, goal=None):
     out = []
     for fast in (True, False):
         sim = Simulation(sc)
+        if goal is not None:  # a goal no scenario may give (out of range): set directly
+            sim.set_goal(np.asarray(goal, float))
         sim.use_kernels = fast
         assert sim._kernels_apply() is fast
         out.append((sim.run(), sim))
@@ -59,16 +61,9 @@ def test_fused_kernels_give_the_reference_log_bit_for_bit(name, duration):
     np.testing.assert_array_equal(sim_f.last_fed, sim_r.last_fed)
 
 
-#: A reach towards 2000 rad on the shoulder, uncoupled: the plan passes 1000 rad at 1 s.
-FAR_GOAL = """
-[run]
-duration_s = 2.0
-[policy]
-source = "reach"
-goal = [2000.0, -0.2, 0.15, 1.5]
-[coupling]
-enabled = false
-"""
+#: A goal of 2000 rad on the shoulder (refused in a scenario), uncoupled: the plan runs past
+#: 1000 rad.
+FAR_GOAL = [2000.0, -0.2, 0.15, 1.5]
 
 
 @pytest.mark.parametrize("name, over, cause", [
@@ -78,14 +73,12 @@ enabled = false
     # A push the strong servo cannot stop: the arm flies off faster than 1000 rad/s.
     ("push", {"perturbation.0.force_n": [0, 0, 1e6], "model.torque_scale": 10.0},
      "joint angle or speed not finite or beyond 1000"),
-    (FAR_GOAL, {}, "plan not finite or beyond 1000 rad"),
+    ("reach", {"coupling.enabled": False}, "plan not finite or beyond 1000 rad"),
 ])
-def test_fused_kernels_stop_at_the_same_tick_on_divergence(tmp_path, name, over, cause):
-    if name == FAR_GOAL:
-        (tmp_path / "far.toml").write_text(FAR_GOAL)
-        name = tmp_path / "far.toml"
+def test_fused_kernels_stop_at_the_same_tick_on_divergence(name, over, cause):
     sc = load_scenario(name, {"run.duration_s": 2.0, **over})
-    (fast, _), (ref, _) = _both(sc)
+    goal = FAR_GOAL if cause.startswith("plan") else None
+    (fast, _), (ref, _) = _both(sc, goal)
     assert fast.meta["diverged"] and ref.meta["diverged"]
     assert fast.meta["diverged_cause"].startswith(cause)
     assert fast.meta["diverged_at_s"] <= 1.0

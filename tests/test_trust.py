@@ -94,14 +94,30 @@ def _no_nan(name):
 
 
 def test_a_plan_that_runs_away_is_a_diverged_run_with_strict_json(tmp_path):
+    from cpsim.outputs import write_run
+    from cpsim.sim.metrics import compute_metrics
+
+    # A goal of 2000 rad is refused in a scenario (below); set directly, the uncoupled plan
+    # runs past 1000 rad and the run stops there as diverged.
+    sim = Simulation(load_scenario("reach", {"run.duration_s": 2.0}), coupling=False)
+    sim.set_goal(np.array([2000.0, -0.2, 0.15, 1.5]))
+    res = sim.run()
+    res.metrics = compute_metrics(res.log, res.meta)
+    write_run(res, tmp_path / "far")
+    m = json.loads((tmp_path / "far" / "metrics.json").read_text(), parse_constant=_no_nan)
+    assert m["diverged"] and 0.5 < m["diverged_at_s"] < 2.0
+    assert m["diverged_cause"] == "plan not finite or beyond 1000 rad"
+
+
+def test_a_goal_outside_the_joint_ranges_is_refused_before_the_run(tmp_path, capsys):
     (tmp_path / "far.toml").write_text('[run]\nduration_s = 2.0\n[policy]\nsource = "reach"\n'
                                        'goal = [2000.0, -0.2, 0.15, 1.5]\n')
-    out = tmp_path / "far"
-    rc = main(["run", str(tmp_path / "far.toml"), "--no-coupling", "--out", str(out)])
-    assert rc == 1
-    m = json.loads((out / "metrics.json").read_text(), parse_constant=_no_nan)
-    assert m["diverged"] and m["diverged_at_s"] == pytest.approx(1.0, abs=0.05)
-    assert m["diverged_cause"] == "plan not finite or beyond 1000 rad"
+    rc = main(["run", str(tmp_path / "far.toml"), "--out", str(tmp_path / "far")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert "far.toml: policy.goal: got [2000.0, -0.2, 0.15, 1.5]; allowed: angles within the " \
+        "joints' ranges (R_SFE [-1, 3.1] rad)" in err[0]
+    assert not (tmp_path / "far").exists()
 
 
 def test_a_stiff_coupling_gain_is_integrated_stably_and_reported_as_failing(tmp_path):
@@ -231,3 +247,20 @@ def test_a_delay_beyond_the_servos_margin_is_refused_at_load():
     # on the coupling only it is the shipped scenario; a softer servo bears it too
     assert load_scenario("sensor_delay").perturbations[0].params["delay_s"] == 0.05
     load_scenario("sensor_delay", {**over, "control.omega_n": 10.0})
+
+
+def test_goals_out_of_range_are_refused_wherever_they_are_given(tmp_path, capsys):
+    base = '[run]\nduration_s = 2.0\n[policy]\nsource = "reach"\ntarget = [0, 0]\n'
+    cases = {
+        "switch": (base + '[[perturbation]]\nkind = "goal_switch"\nstart_s = 0.5\n'
+                   "goal = [0.5, -0.2, 0.15, 9.0]\n", "perturbation[0].goal", "R_EB"),
+        "subgoal": (base + "[[subgoal]]\nat_s = 0.0\ngoal = [100.0, 0.0, 0.0, 0.0]\n",
+                    "subgoal[0].goal", "R_SFE"),
+    }
+    for name, (text, key, joint) in cases.items():
+        f = tmp_path / f"{name}.toml"
+        f.write_text(text)
+        assert main(["run", str(f), "--out", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"{key}: got" in err[0] and f"({joint} [" in err[0], err
+        assert not (tmp_path / name).exists()

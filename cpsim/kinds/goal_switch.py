@@ -44,7 +44,8 @@ class GoalSwitch(Kind):
                               "-40, -20, 0, 20, 40 (cm)")
 
     def prepare(self, ctx: HookContext) -> None:
-        self.goal, self.target_xyz = ctx.resolve_goal(self.p.params)
+        self.goal, self.target_xyz = ctx.resolve_goal(self.p.params,
+                                                      key=f"perturbation[{self.p.index}]")
 
     def start(self, ctx: HookContext) -> None:
         ctx.set_goal(self.goal)

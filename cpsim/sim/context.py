@@ -99,13 +99,14 @@ class HookContext:
         """Change the policy's goal on line (absolute, one angle per driven joint [rad])."""
         self._sim.set_goal(goal)
 
-    def resolve_goal(self, table: dict[str, Any]) -> tuple[np.ndarray, np.ndarray | None]:
+    def resolve_goal(self, table: dict[str, Any], key: str = "perturbation"
+                     ) -> tuple[np.ndarray, np.ndarray | None]:
         """Goal angles (and the right-hand Cartesian target) of a ``goal`` / ``target`` /
-        ``target_xyz`` table, by IK on the robot."""
+        ``target_xyz`` table, by IK on the robot; ``key`` names the table in errors."""
         from cpsim.policy_setup import resolve_goal
 
         sim = self._sim
-        return resolve_goal(table, sim.scenario, sim.robot, sim.goal)
+        return resolve_goal(table, sim.scenario, sim.robot, sim.goal, key=key)
 
     @property
     def sensor(self) -> SensorFault | None:

@@ -36,8 +36,9 @@ class Sequence(Addon):
         self.items = t["subgoal"]
         self.mode, self.restart = t["mode"], t["restart"]
         goals, xyz, tol = [], [], []
-        for sg in self.items:
-            goal, target = resolve_goal(sg, sim.scenario, sim.robot, sim.goal)
+        for i, sg in enumerate(self.items):
+            goal, target = resolve_goal(sg, sim.scenario, sim.robot, sim.goal,
+                                        key=f"subgoal[{i}]")
             is_target = sg["goal"] is None
             goals.append(np.asarray(goal, float))
             xyz.append(np.asarray(target, float) if is_target else np.full(3, np.nan))
