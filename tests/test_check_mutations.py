@@ -42,6 +42,10 @@ MUTATIONS = [
     ("ball_occluded", "occlusion 30 times shorter", "occlude_s = [0.5, 1.3]",
      "occlude_s = [0.5, 0.527]"),
     ("reach_moving_ball", "the ball does not jump", "move_at_s = 0.9", "move_at_s = 3.9"),
+    ("reach_ball_distractor", "distractors removed",
+     "distractors = [\n  { pos_m = [0.70, -0.05, 1.55], radius_m = 0.06, colour = [0.8, 0.3, 0.2] "
+     "},\n  { pos_m = [1.30, -0.45, 1.45], radius_m = 0.025, colour = [1.0, 0.5, 0.1] },\n]\n",
+     ""),
     ("subgoals_timing", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'
      'site = "right_hand"\nstart_s = 2.0\nstop_s = 3.5\n', ""),
     ("subgoals_reached", "hold removed", '[[perturbation]]\nkind = "hold"\nlabel = "hand held"\n'

@@ -235,6 +235,9 @@ class VisionAddon(Addon):
         #: Detector precision and recall per eye and frame (with truth_every_frame).
         self.scores: list[tuple[float, float]] = []
         self.wrong_object = 0
+        #: Camera frames in which an eye saw more than one orange-ish blob (a distractor, or
+        #: the ball split by the hand): what the distractors of a scenario do to the images.
+        self.frames_other_blobs = 0
         self.renderer = EyeRenderer(m, self.w, self.h)
 
     def _reachable(self, sim: Simulation, xyz: np.ndarray, key: str) -> np.ndarray:
@@ -327,6 +330,7 @@ class VisionAddon(Addon):
         tip = d.site_xpos[self.tip].copy()
         hand_near = pred is not None and np.linalg.norm(tip - pred) < v["hand_zone_m"]
 
+        self.frames_other_blobs += max(len(found[e]) for e in CAMERAS) > 1
         cands, partial = match(found["right"], found["left"], cams, v["ball_radius_m"],
                                v["max_ray_gap_m"], v["min_area_ratio"])
         # The hand creeps over the ball at the end of the reach: while it is near and the
@@ -578,6 +582,7 @@ class VisionAddon(Addon):
             "ball_estimate_rms_m": float(np.sqrt(np.mean(np.square(errs)))) if errs else None,
             "hand_to_ball_m": hand_to_ball,
             "frames_lost": lost,
+            "frames_other_blobs": self.frames_other_blobs,
         }
         vis = {
             "frames": len(frames),

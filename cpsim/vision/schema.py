@@ -97,3 +97,5 @@ for _name in VISION_METRICS:
 #: Vision metrics that must stay equal to their golden value.
 for _name in ("ball_found", "target_reached"):
     METRIC_DIRECTIONS.setdefault(_name, "equal")
+#: What distractors do to the images (frames with more than one orange-ish blob in an eye).
+METRIC_DIRECTIONS.setdefault("frames_other_blobs", "effect")
