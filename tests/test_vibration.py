@@ -48,3 +48,11 @@ def test_response_is_at_the_shaking_frequency(shaken):
     # ...and nothing of it outside the window: before onset the arm is on the nominal plan
     before = t < 0.5
     assert np.abs(res.log["q"][before][:, didx] - res.log["nominal_y"][before]).max() < 1e-3
+
+
+def test_a_vibration_of_the_world_is_refused():
+    from cpsim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"perturbation\[0\]\.body: got 'world'; allowed: a "
+                       r"body of the robot"):
+        load_scenario("vibration", {"perturbation.0.body": "world"})

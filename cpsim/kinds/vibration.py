@@ -47,6 +47,8 @@ class Vibration(Kind):
     @classmethod
     def check(cls, checks: Checks, key: str, params: dict[str, Any]) -> None:
         checks.name(f"{key}.body", params["body"], "body")
+        if params["body"] == "world":  # a force on the world moves nothing
+            raise checks.fail(f"{key}.body", params["body"], "a body of the robot")
         if not np.linalg.norm(params["direction"]) > 0:
             raise checks.fail(f"{key}.direction", params["direction"], "a non-zero vector")
 

@@ -272,6 +272,9 @@ def _robot_of(raw: dict[str, Any], source: str) -> Any:
     table = raw.get("robot", {})
     chk = _Checker(source, None)
     table = chk.table("robot", table, ROBOT)
+    if table["name"] is not None and not table["name"].strip():
+        raise chk.fail("robot.name", table["name"], "a shipped robot's name (cpsim robot list) "
+                       "or a robot folder")
     name = table["name"] or DEFAULT_ROBOT
     try:
         return load_spec(name)
