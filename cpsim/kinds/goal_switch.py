@@ -14,6 +14,21 @@ if TYPE_CHECKING:
 GRID_CM = (-40, -20, 0, 20, 40)
 
 
+def check_goal_table(checks: Checks, key: str, table: dict[str, Any], what: str) -> None:
+    """A table that names one new goal (a goal switch, a subgoal): exactly one of ``goal``
+    (one angle per driven joint), ``target`` (grid coordinates) or ``target_xyz``."""
+    given = [k for k in ("goal", "target", "target_xyz") if table[k] is not None]
+    if len(given) != 1:
+        raise checks.problem(key, f"{what} with " + (" and ".join(given) or "no goal"),
+                             "exactly one of goal, target, target_xyz")
+    n_dof = len(checks.driven)
+    if table["goal"] is not None and len(table["goal"]) != n_dof:
+        raise checks.fail(f"{key}.goal", table["goal"], f"{n_dof} angles, one per driven joint")
+    if table["target"] is not None and any(h not in GRID_CM for h in table["target"]):
+        raise checks.fail(f"{key}.target", table["target"], "two grid coordinates from "
+                          "-40, -20, 0, 20, 40 (cm)")
+
+
 class GoalSwitch(Kind):
     """A new goal at ``start_s``; its angles are resolved once before the run (IK of a
     target), so the switch itself is a plain set_goal."""
@@ -31,17 +46,7 @@ class GoalSwitch(Kind):
 
     @classmethod
     def check(cls, checks: Checks, key: str, params: dict[str, Any]) -> None:
-        given = [k for k in ("goal", "target", "target_xyz") if params[k] is not None]
-        if len(given) != 1:
-            raise checks.problem(key, "a goal_switch with " + (" and ".join(given) or "no goal"),
-                                 "exactly one of goal, target, target_xyz")
-        n_dof = len(checks.driven)
-        if params["goal"] is not None and len(params["goal"]) != n_dof:
-            raise checks.fail(f"{key}.goal", params["goal"], f"{n_dof} angles, one per driven "
-                              "joint")
-        if params["target"] is not None and any(h not in GRID_CM for h in params["target"]):
-            raise checks.fail(f"{key}.target", params["target"], "two grid coordinates from "
-                              "-40, -20, 0, 20, 40 (cm)")
+        check_goal_table(checks, key, params, "a goal_switch")
 
     def prepare(self, ctx: HookContext) -> None:
         self.goal, self.target_xyz = ctx.resolve_goal(self.p.params,

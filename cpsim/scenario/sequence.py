@@ -11,15 +11,13 @@ from __future__ import annotations
 from typing import Any
 
 from cpsim.fields import REQUIRED, Field
+from cpsim.kinds.goal_switch import check_goal_table
 from cpsim.scenario.schema import (
     EXTRA_CHECKS,
     EXTRA_LISTS,
     EXTRA_TABLES,
     METRIC_DIRECTIONS,
 )
-
-#: Reaching-grid coordinates [cm] a subgoal's target may name.
-GRID_CM = (-40, -20, 0, 20, 40)
 
 SUBGOAL: dict[str, Field] = {
     "at_s": Field("float", REQUIRED, "s", "When the subgoal is fed (mode \"timing\"); in mode "
@@ -63,20 +61,10 @@ def check_sequence(checks: Any, table: dict[str, Any], tables: dict[str, Any],
                              "one or more [[subgoal]] tables, each with at_s and a target or "
                              "goal")
     duration = tables["run"]["duration_s"]
-    n_dof = len(checks.driven)
     last = -1.0
     for i, sg in enumerate(items):
         key = f"subgoal.{i}"
-        given = [k for k in ("target", "target_xyz", "goal") if sg[k] is not None]
-        if len(given) != 1:
-            raise checks.problem(key, "a subgoal with " + (" and ".join(given) or "no goal"),
-                                 "exactly one of target, target_xyz, goal")
-        if sg["goal"] is not None and len(sg["goal"]) != n_dof:
-            raise checks.fail(f"{key}.goal", sg["goal"], f"{n_dof} angles, one per driven "
-                              "joint")
-        if sg["target"] is not None and any(h not in GRID_CM for h in sg["target"]):
-            raise checks.fail(f"{key}.target", sg["target"], "two grid coordinates from "
-                              "-40, -20, 0, 20, 40 (cm)")
+        check_goal_table(checks, key, sg, "a subgoal")
         if sg["at_s"] <= last:
             raise checks.fail(f"{key}.at_s", sg["at_s"], f"a time after the previous "
                               f"subgoal's ({last:g} s)")
