@@ -543,14 +543,198 @@ def _row_equal(A, r):
 def _basis_dofs(ph, W, CH, B, with_df, F, DF):
     """f (and df if with_df) at its own phase ph[j] for every DOF j, into F (and DF).
 
-    The terms are those of :func:`_fill_slot` (same range, same sums in
-    the same order), but the exponentials of all DOFs go through one long loop of
-    :func:`_exp_neg`, which vectorises. B: scratch of at least n (N + 2) floats: the exponents,
-    then each DOF's range."""
+    The values are those of :func:`_fill_slot`'s terms, DOF by DOF (same range, same sums in
+    the same order, :func:`_exp_neg` for the exponentials), bit for bit. Phases close together
+    (the usual case: the coupling slows each DOF a little differently) take
+    :func:`_basis_dofs_union`, whose loops run across the DOFs and vectorise; where it cannot
+    prove its result the same, :func:`_basis_dofs_each`. B: scratch of at least n (N + 2)
+    floats."""
     n = ph.shape[0]
     N = CH.shape[1]
     if B.shape[0] < n * (N + 2):
         raise ValueError("_basis_dofs: scratch B shorter than n_dof (n_basis + 2)")
+    if n < UNION_MIN_DOFS or not _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
+        _basis_dofs_each(ph, W, CH, B, with_df, F, DF)
+
+
+#: Fewest DOFs for which :func:`_basis_dofs_union` is tried (below, the loops across DOFs
+#: are too short to gain from vectorising).
+UNION_MIN_DOFS = 8
+#: Half-width of the band around SKIP_EXPONENT, relative to (1 + the smallest exponent), in
+#: which :func:`_basis_dofs_union` gives up (see there): far above the few ulps by which the
+#: exponent's two roundings h (d d) and (h d) d can differ.
+_EDGE_BAND = 1e-12
+
+
+@njit(cache=True, error_model="numpy", **_NO_RC)
+def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
+    """:func:`_basis_dofs_each`'s values, bit for bit, over one index range U = [u0, u1) shared
+    by all DOFs (rows: basis terms, columns: DOFs, so every loop runs across the DOFs); returns
+    False, having written nothing to F or DF, where it cannot show them equal.
+
+    U is the union of the ranges of the smallest and the largest phase. It must hold every
+    DOF's smallest exponent amin_j and every term that DOF's own range gives a non-zero value;
+    extra terms must be exactly 0 (adding +0.0 leaves each sum as it is, so the sums in
+    ascending i are those of the DOF's own range):
+
+    - amin_j is the minimum over U of the walk's exponents ((h d) d at the bracket, h (d d)
+      elsewhere; :func:`_basis_range`). Every term outside U exceeds it by more than
+      SKIP_EXPONENT in both roundings, shown at the edges of U by the walk's own bound
+      (running minimum of h from that end, nearest centre outside U): so no term outside U
+      is smaller, nor gives a non-zero value.
+    - A term in U outside the DOF's own range has h (d d) - amin_j > SKIP_EXPONENT (the walk
+      stopped before it). It is 0 here too unless its exponent (h d) d - amin_j, which the
+      value uses, rounds to within a few ulps of SKIP_EXPONENT: any exponent that close
+      (within _EDGE_BAND) sends the call back to :func:`_basis_dofs_each`.
+
+    Needs finite W (as the DOF-by-DOF sums do: a skipped term there is also 0 times w)."""
+    n = ph.shape[0]
+    N = CH.shape[1]
+    if N < 3:
+        return False
+    smin = ph[0]
+    smax = ph[0]
+    bad = 0
+    for j in range(n):
+        s = ph[j]
+        bad += 0 if abs(s) < 1e100 else 1  # NaN and inf included
+        smin = s if s < smin else smin
+        smax = s if s > smax else smax
+    if bad:
+        return False
+    u0, _, _, lo0 = _basis_range(smin, CH, N - N - 1)  # no guess (a run-time -1)
+    _, u1, _, lo1 = _basis_range(smax, CH, lo0)
+    nk = u1 - u0
+    # The loops across DOFs run over n8 >= n lanes, a multiple of 8 (the vectorised loop's
+    # stride: no scalar remainder per row), the extra lanes copies of the last DOF.
+    # Scratch: E (nk, n8) the exponents, then the values; LO the bracket, then the band's
+    # lower end, then 1 / sum; AM amin, then the df sum; PH the phases.
+    n8 = -(-n // 8) * 8
+    if (nk + 3) * n8 > B.shape[0]:
+        return False
+    E = B[:nk * n8].reshape((nk, n8))
+    LO = B[nk * n8:nk * n8 + n8]
+    AM = B[nk * n8 + n8:nk * n8 + 2 * n8]
+    PH = B[nk * n8 + 2 * n8:nk * n8 + 3 * n8]
+    for j in range(n8):
+        PH[j] = ph[min(j, n - 1)]
+    # each DOF's bracket: the last centre <= s, between the extreme phases' brackets
+    for j in range(n8):
+        LO[j] = lo0
+    for i in range(lo0 + 1, lo1 + 1):
+        c = CH[0, i]
+        for j in range(n8):
+            LO[j] += 1.0 if c <= PH[j] else 0.0
+    # amin_j: the smallest exponent lies in the bracket rows [lo0, lo1 + 1] unless a term
+    # outside them is smaller; their bound (as in _basis_range: running minimum of h from that
+    # end, nearest centre) shows none is, else the rows are all of U
+    b0, b1 = lo0, lo1 + 2
+    for j in range(n8):
+        AM[j] = np.inf
+    for k in range(2):
+        for i in range(b0, b1):
+            c = CH[0, i]
+            h = CH[1, i]
+            fi = float(i)
+            for j in range(n8):
+                d = PH[j] - c
+                lj = LO[j]
+                a = h * d * d if (lj == fi) | (lj + 1.0 == fi) else h * (d * d)
+                m = AM[j]
+                AM[j] = a if a < m else m
+        bad = 0
+        if b0 > u0:
+            c = CH[0, b0 - 1]
+            hm = CH[2, b0 - 1]
+            for j in range(n8):
+                d = PH[j] - c
+                bad += 0 if hm * (d * d) >= AM[j] else 1
+        if b1 < u1:
+            c = CH[0, b1]
+            hm = CH[3, b1]
+            for j in range(n8):
+                d = PH[j] - c
+                bad += 0 if hm * (d * d) >= AM[j] else 1
+        if bad == 0:
+            break
+        b0, b1 = u0, u1
+    bad = 0
+    for j in range(n8):
+        bad += 0 if AM[j] < 1e100 else 1
+    if u0 > 0:
+        c = CH[0, u0 - 1]
+        hm = CH[2, u0 - 1]
+        for j in range(n8):
+            d = PH[j] - c
+            m = AM[j]
+            bad += 0 if (hm * (d * d) - m > SKIP_EXPONENT) & (hm * d * d - m > SKIP_EXPONENT) else 1
+    if u1 < N:
+        c = CH[0, u1]
+        hm = CH[3, u1]
+        for j in range(n8):
+            d = PH[j] - c
+            m = AM[j]
+            bad += 0 if (hm * (d * d) - m > SKIP_EXPONENT) & (hm * d * d - m > SKIP_EXPONENT) else 1
+    if bad:
+        return False
+    for j in range(n8):
+        LO[j] = SKIP_EXPONENT - _EDGE_BAND * (1.0 + AM[j])
+    for r in range(nk):
+        i = u0 + r
+        c = CH[0, i]
+        h = CH[1, i]
+        for j in range(n8):
+            d = PH[j] - c
+            a = h * d * d - AM[j]
+            bad += 1 if (a <= SKIP_EXPONENT) & (a > LO[j]) else 0
+            E[r, j] = _exp_neg(a) if a <= SKIP_EXPONENT else 0.0
+    if bad:
+        return False
+    for j in range(n8):
+        LO[j] = 0.0
+    for r in range(nk):
+        for j in range(n8):
+            LO[j] += E[r, j]
+    for j in range(n8):
+        LO[j] = 1.0 / LO[j]
+    # (the sums with W run over the n DOFs alone: W has no row for the extra lanes)
+    for j in range(n):
+        F[j] = 0.0
+    if with_df:
+        for j in range(n):
+            DF[j] = 0.0
+            AM[j] = 0.0
+        for r in range(nk):
+            i = u0 + r
+            c = CH[0, i]
+            h = CH[1, i]
+            for j in range(n):
+                p = E[r, j]
+                inv = LO[j]
+                d = PH[j] - c
+                cc = (-2.0 * h * d * p) * inv
+                AM[j] += cc
+                w = W[j, i]
+                F[j] += (p * inv) * w
+                DF[j] += cc * w
+        for j in range(n):
+            DF[j] = DF[j] - F[j] * AM[j]
+    else:
+        for r in range(nk):
+            i = u0 + r
+            for j in range(n):
+                F[j] += (E[r, j] * LO[j]) * W[j, i]
+    return True
+
+
+@njit(cache=True, error_model="numpy", **_NO_RC)
+def _basis_dofs_each(ph, W, CH, B, with_df, F, DF):
+    """:func:`_basis_dofs` DOF by DOF: the terms are those of :func:`_fill_slot` (same range,
+    same sums in the same order), but the exponentials of all DOFs go through one long loop of
+    :func:`_exp_neg`, which vectorises. B: scratch of at least n (N + 2) floats: the exponents,
+    then each DOF's range."""
+    n = ph.shape[0]
+    N = CH.shape[1]
     o0, o1 = n * N, n * N + n
     k = 0
     lo = N - N - 1  # no guess for the first DOF (a run-time -1, see _basis_range)
