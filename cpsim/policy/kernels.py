@@ -607,15 +607,16 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
     nk = u1 - u0
     # The loops across DOFs run over n8 >= n lanes, a multiple of 8 (the vectorised loop's
     # stride: no scalar remainder per row), the extra lanes copies of the last DOF.
-    # Scratch: E (nk, n8) the exponents, then the values; LO the bracket, then the band's
-    # lower end, then 1 / sum; AM amin, then the df sum; PH the phases.
+    # Scratch: E (nk, n8) the values; LO the bracket, then the band's lower end, then
+    # 1 / sum; AM amin; PH the phases; SP the sum.
     n8 = -(-n // 8) * 8
-    if (nk + 3) * n8 > B.shape[0]:
+    if (nk + 4) * n8 > B.shape[0]:
         return False
     E = B[:nk * n8].reshape((nk, n8))
     LO = B[nk * n8:nk * n8 + n8]
     AM = B[nk * n8 + n8:nk * n8 + 2 * n8]
     PH = B[nk * n8 + 2 * n8:nk * n8 + 3 * n8]
+    SP = B[nk * n8 + 3 * n8:nk * n8 + 4 * n8]
     for j in range(n8):
         PH[j] = ph[min(j, n - 1)]
     # each DOF's bracket: the last centre <= s, between the extreme phases' brackets
@@ -631,7 +632,7 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
     b0, b1 = lo0, lo1 + 2
     for j in range(n8):
         AM[j] = np.inf
-    for k in range(2):
+    for _k in range(2):
         for i in range(b0, b1):
             c = CH[0, i]
             h = CH[1, i]
@@ -679,6 +680,7 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
         return False
     for j in range(n8):
         LO[j] = SKIP_EXPONENT - _EDGE_BAND * (1.0 + AM[j])
+        SP[j] = 0.0
     for r in range(nk):
         i = u0 + r
         c = CH[0, i]
@@ -687,47 +689,44 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
             d = PH[j] - c
             a = h * d * d - AM[j]
             bad += 1 if (a <= SKIP_EXPONENT) & (a > LO[j]) else 0
-            E[r, j] = _exp_neg(a) if a <= SKIP_EXPONENT else 0.0
+            p = _exp_neg(a) if a <= SKIP_EXPONENT else 0.0
+            E[r, j] = p
+            SP[j] += p
     if bad:
         return False
     for j in range(n8):
-        LO[j] = 0.0
-    for r in range(nk):
-        for j in range(n8):
-            LO[j] += E[r, j]
-    for j in range(n8):
-        LO[j] = 1.0 / LO[j]
-    # (the sums with W run over the n DOFs alone: W has no row for the extra lanes)
-    for j in range(n):
-        F[j] = 0.0
+        LO[j] = 1.0 / SP[j]
+    # the sums with W, DOF by DOF (a row of W is contiguous; each DOF's sums are serial
+    # chains in ascending i, independent of the other DOFs')
     if with_df:
         for j in range(n):
-            DF[j] = 0.0
-            AM[j] = 0.0
-        for r in range(nk):
-            i = u0 + r
-            c = CH[0, i]
-            h = CH[1, i]
-            for j in range(n):
+            inv = LO[j]
+            s = PH[j]
+            f = 0.0
+            dfa = 0.0
+            sx = 0.0
+            for r in range(nk):
+                i = u0 + r
                 p = E[r, j]
-                inv = LO[j]
-                d = PH[j] - c
-                cc = (-2.0 * h * d * p) * inv
-                AM[j] += cc
+                d = s - CH[0, i]
+                cc = (-2.0 * CH[1, i] * d * p) * inv
+                sx += cc
                 w = W[j, i]
-                F[j] += (p * inv) * w
-                DF[j] += cc * w
-        for j in range(n):
-            DF[j] = DF[j] - F[j] * AM[j]
+                f += (p * inv) * w
+                dfa += cc * w
+            F[j] = f
+            DF[j] = dfa - f * sx
     else:
-        for r in range(nk):
-            i = u0 + r
-            for j in range(n):
-                F[j] += (E[r, j] * LO[j]) * W[j, i]
+        for j in range(n):
+            inv = LO[j]
+            f = 0.0
+            for r in range(nk):
+                f += (E[r, j] * inv) * W[j, u0 + r]
+            F[j] = f
     return True
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", inline="always")
 def _basis_dofs_each(ph, W, CH, B, with_df, F, DF):
     """:func:`_basis_dofs` DOF by DOF: the terms are those of :func:`_fill_slot` (same range,
     same sums in the same order), but the exponentials of all DOFs go through one long loop of
