@@ -699,30 +699,55 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
     # the sums with W, DOF by DOF (a row of W is contiguous; each DOF's sums are serial
     # chains in ascending i, independent of the other DOFs')
     if with_df:
-        for j in range(n):
-            inv = LO[j]
-            s = PH[j]
-            f = 0.0
-            dfa = 0.0
-            sx = 0.0
+        # two DOFs at a time (six independent chains)
+        j = 0
+        while j < n:
+            j1 = min(j + 1, n - 1)  # the last DOF twice when n is odd
+            inv0, inv1 = LO[j], LO[j1]
+            s0, s1 = PH[j], PH[j1]
+            f0 = f1 = dfa0 = dfa1 = sx0 = sx1 = 0.0
             for r in range(nk):
                 i = u0 + r
-                p = E[r, j]
-                d = s - CH[0, i]
-                cc = (-2.0 * CH[1, i] * d * p) * inv
-                sx += cc
-                w = W[j, i]
-                f += (p * inv) * w
-                dfa += cc * w
-            F[j] = f
-            DF[j] = dfa - f * sx
+                c = CH[0, i]
+                m2h = -2.0 * CH[1, i]
+                p0 = E[r, j]
+                p1 = E[r, j1]
+                cc0 = (m2h * (s0 - c) * p0) * inv0
+                cc1 = (m2h * (s1 - c) * p1) * inv1
+                sx0 += cc0
+                sx1 += cc1
+                w0 = W[j, i]
+                w1 = W[j1, i]
+                f0 += (p0 * inv0) * w0
+                f1 += (p1 * inv1) * w1
+                dfa0 += cc0 * w0
+                dfa1 += cc1 * w1
+            F[j] = f0
+            DF[j] = dfa0 - f0 * sx0
+            F[j1] = f1
+            DF[j1] = dfa1 - f1 * sx1
+            j += 2
     else:
-        for j in range(n):
+        # four DOFs at a time: four independent chains in flight
+        j = 0
+        while j + 3 < n:
+            i0, i1, i2, i3 = LO[j], LO[j + 1], LO[j + 2], LO[j + 3]
+            f0 = f1 = f2 = f3 = 0.0
+            for r in range(nk):
+                i = u0 + r
+                f0 += (E[r, j] * i0) * W[j, i]
+                f1 += (E[r, j + 1] * i1) * W[j + 1, i]
+                f2 += (E[r, j + 2] * i2) * W[j + 2, i]
+                f3 += (E[r, j + 3] * i3) * W[j + 3, i]
+            F[j], F[j + 1], F[j + 2], F[j + 3] = f0, f1, f2, f3
+            j += 4
+        while j < n:
             inv = LO[j]
             f = 0.0
             for r in range(nk):
                 f += (E[r, j] * inv) * W[j, u0 + r]
             F[j] = f
+            j += 1
     return True
 
 
