@@ -592,43 +592,46 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
     N = CH.shape[1]
     if N < 3:
         return False
-    # The loops across DOFs run over n8 >= n lanes, a multiple of 8 (the vectorised loop's
-    # stride: no scalar remainder per row), the extra lanes copies of the last DOF.
-    # Scratch, from the end of B: PH the phases; AM amin; LO the bracket, then the band's
-    # lower end, then 1 / sum; SP the sum; from the start, E (nk, n8) the values.
-    n8 = -(-n // 8) * 8
-    L = B.shape[0]
-    if 4 * n8 > L:
-        return False
-    PH = B[L - n8:L]
-    AM = B[L - 2 * n8:L - n8]
-    LO = B[L - 3 * n8:L - 2 * n8]
-    SP = B[L - 4 * n8:L - 3 * n8]
+    # the extreme phases, four DOFs at a time (four short chains, not one long one)
     bad = 0
-    for j in range(n8):
-        s = ph[min(j, n - 1)]
-        PH[j] = s
-        bad += 0 if abs(s) < 1e100 else 1  # NaN and inf included
+    mn0 = mn1 = mn2 = mn3 = mx0 = mx1 = mx2 = mx3 = ph[0]
+    for j in range(n):
+        bad += 0 if abs(ph[j]) < 1e100 else 1  # NaN and inf included
     if bad:
         return False
-    # the extreme phases, four lanes at a time (four short chains, not one long one)
-    mn0 = mn1 = mn2 = mn3 = mx0 = mx1 = mx2 = mx3 = PH[0]
-    for j in range(0, n8, 4):
-        mn0 = min(mn0, PH[j])
-        mn1 = min(mn1, PH[j + 1])
-        mn2 = min(mn2, PH[j + 2])
-        mn3 = min(mn3, PH[j + 3])
-        mx0 = max(mx0, PH[j])
-        mx1 = max(mx1, PH[j + 1])
-        mx2 = max(mx2, PH[j + 2])
-        mx3 = max(mx3, PH[j + 3])
+    for j in range(0, n - 3, 4):
+        mn0 = min(mn0, ph[j])
+        mn1 = min(mn1, ph[j + 1])
+        mn2 = min(mn2, ph[j + 2])
+        mn3 = min(mn3, ph[j + 3])
+        mx0 = max(mx0, ph[j])
+        mx1 = max(mx1, ph[j + 1])
+        mx2 = max(mx2, ph[j + 2])
+        mx3 = max(mx3, ph[j + 3])
+    for j in range(n - n % 4, n):
+        mn0 = min(mn0, ph[j])
+        mx0 = max(mx0, ph[j])
     smin = min(min(mn0, mn1), min(mn2, mn3))
     smax = max(max(mx0, mx1), max(mx2, mx3))
     u0, _, _, lo0 = _basis_range(smin, CH, N - N - 1)  # no guess (a run-time -1)
     _, u1, _, lo1 = _basis_range(smax, CH, lo0)
     nk = u1 - u0
+    # The loops across DOFs run over n8 >= n lanes, a multiple of 8 where the scratch has room
+    # (the vectorised loop's stride: no scalar remainder per row), the extra lanes copies of
+    # the last DOF. Scratch, from the end of B: PH the phases; AM amin; LO the bracket, then
+    # the band's lower end, then 1 / sum; SP the sum; from the start, E (nk, n8) the values.
+    L = B.shape[0]
+    n8 = -(-n // 8) * 8
     if (nk + 4) * n8 > L:
-        return False
+        n8 = n
+        if (nk + 4) * n8 > L:
+            return False
+    PH = B[L - n8:L]
+    AM = B[L - 2 * n8:L - n8]
+    LO = B[L - 3 * n8:L - 2 * n8]
+    SP = B[L - 4 * n8:L - 3 * n8]
+    for j in range(n8):
+        PH[j] = ph[min(j, n - 1)]
     E = B[:nk * n8].reshape((nk, n8))
     # each DOF's bracket: the last centre <= s, between the extreme phases' brackets
     for j in range(n8):
