@@ -60,12 +60,12 @@ def _coupled_phases(n, kind):
 
 
 def _each(ph, W, CH, with_df):
-    """The DOF-by-DOF values, one DOF per call."""
+    """The DOF-by-DOF values, one DOF per call (below UNION_MIN_DOFS)."""
     N = CH.shape[1]
     F, DF = np.empty(len(ph)), np.empty(len(ph))
     for j in range(len(ph)):
         f1, df1 = np.empty(1), np.empty(1)
-        K._basis_dofs_each(ph[j:j + 1], W[j:j + 1], CH, np.empty(N + 2), with_df, f1, df1)
+        K._basis_dofs(ph[j:j + 1], W[j:j + 1], CH, np.empty(N + 2), with_df, f1, df1)
         F[j], DF[j] = f1[0], df1[0]
     return F, DF
 

@@ -547,14 +547,61 @@ def _basis_dofs(ph, W, CH, B, with_df, F, DF):
     the same order, :func:`_exp_neg` for the exponentials), bit for bit. Phases close together
     (the usual case: the coupling slows each DOF a little differently) take
     :func:`_basis_dofs_union`, whose loops run across the DOFs and vectorise; where it cannot
-    prove its result the same, :func:`_basis_dofs_each`. B: scratch of at least n (N + 2)
+    prove its result the same, the DOF-by-DOF loop below. B: scratch of at least n (N + 2)
     floats."""
     n = ph.shape[0]
     N = CH.shape[1]
     if B.shape[0] < n * (N + 2):
         raise ValueError("_basis_dofs: scratch B shorter than n_dof (n_basis + 2)")
-    if n < UNION_MIN_DOFS or not _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
-        _basis_dofs_each(ph, W, CH, B, with_df, F, DF)
+    # with_df as a run-time bool: the callers pass literals, each of which would compile a
+    # version of its own of the union path (only this function is compiled twice)
+    if n >= UNION_MIN_DOFS and _basis_dofs_union(ph, W, CH, B, with_df is not False, F, DF):
+        return
+    # DOF by DOF: the terms are those of :func:`_fill_slot` (same range, same sums in the same
+    # order), but the exponentials of all DOFs go through one long loop of :func:`_exp_neg`,
+    # which vectorises. B: the exponents, then each DOF's range.
+    o0, o1 = n * N, n * N + n
+    k = 0
+    lo = N - N - 1  # no guess for the first DOF (a run-time -1, see _basis_range)
+    for j in range(n):
+        s = ph[j]
+        i0, i1, amin, lo = _basis_range(s, CH, lo)  # the previous DOF's bracket as the guess
+        B[o0 + j] = i0
+        B[o1 + j] = i1
+        for i in range(i0, i1):
+            d = s - CH[0, i]
+            B[k] = CH[1, i] * d * d - amin
+            k += 1
+    for m in range(k):
+        a = B[m]
+        B[m] = _exp_neg(a) if a <= SKIP_EXPONENT else 0.0
+    k = 0
+    for j in range(n):
+        s = ph[j]
+        i0, i1 = int(B[o0 + j]), int(B[o1 + j])
+        sp = 0.0
+        for i in range(i1 - i0):
+            sp += B[k + i]
+        inv = 1.0 / sp
+        f = 0.0
+        if with_df:
+            dfa = 0.0
+            sx = 0.0
+            for i in range(i0, i1):
+                p = B[k + i - i0]
+                d = s - CH[0, i]
+                c = (-2.0 * CH[1, i] * d * p) * inv
+                sx += c
+                w = W[j, i]
+                f += (p * inv) * w
+                dfa += c * w
+            F[j] = f
+            DF[j] = dfa - f * sx
+        else:
+            for i in range(i0, i1):
+                f += (B[k + i - i0] * inv) * W[j, i]
+            F[j] = f
+        k += i1 - i0
 
 
 #: Fewest DOFs for which :func:`_basis_dofs_union` is tried (below, the loops across DOFs
@@ -567,10 +614,40 @@ _EDGE_BAND = 1e-12
 
 
 @njit(cache=True, error_model="numpy", **_NO_RC)
+def _amin_rows(PH, LO, AM, CH, i0, i1):
+    """AM[j] = min(AM[j], exponent of term i at PH[j]) over rows [i0, i1), in the walk's
+    roundings (:func:`_basis_range`): (h d) d at the DOF's bracket LO[j], LO[j] + 1, h (d d)
+    elsewhere."""
+    for i in range(i0, i1):
+        c = CH[0, i]
+        h = CH[1, i]
+        fi = float(i)
+        for j in range(PH.shape[0]):
+            d = PH[j] - c
+            lj = LO[j]
+            a = h * d * d if (lj == fi) | (lj + 1.0 == fi) else h * (d * d)
+            m = AM[j]
+            AM[j] = a if a < m else m
+
+
+@njit(cache=True, error_model="numpy", **_NO_RC)
+def _n_not_above(PH, AM, c, hm, excess):
+    """How many lanes j the bound hm (PH[j] - c)^2 does not exceed AM[j] + excess in both
+    roundings, h (d d) and (h d) d."""
+    bad = 0
+    for j in range(PH.shape[0]):
+        d = PH[j] - c
+        m = AM[j]
+        bad += 0 if (hm * (d * d) - m > excess) & (hm * d * d - m > excess) else 1
+    return bad
+
+
+@njit(cache=True, error_model="numpy", **_NO_RC)
 def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
-    """:func:`_basis_dofs_each`'s values, bit for bit, over one index range U = [u0, u1) shared
-    by all DOFs (rows: basis terms, columns: DOFs, so every loop runs across the DOFs); returns
-    False, having written nothing to F or DF, where it cannot show them equal.
+    """The DOF-by-DOF values of :func:`_basis_dofs`, bit for bit, over one index range
+    U = [u0, u1) shared by all DOFs (rows: basis terms, columns: DOFs, so the loops run across
+    the DOFs); returns False, having written nothing to F or DF, where it cannot show them
+    equal.
 
     U is the union of the ranges of the smallest and the largest phase. It must hold every
     DOF's smallest exponent amin_j and every term that DOF's own range gives a non-zero value;
@@ -585,9 +662,11 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
     - A term in U outside the DOF's own range has h (d d) - amin_j > SKIP_EXPONENT (the walk
       stopped before it). It is 0 here too unless its exponent (h d) d - amin_j, which the
       value uses, rounds to within a few ulps of SKIP_EXPONENT: any exponent that close
-      (within _EDGE_BAND) sends the call back to :func:`_basis_dofs_each`.
+      (within _EDGE_BAND) sends the call back to the DOF-by-DOF loop.
 
-    Needs finite W (as the DOF-by-DOF sums do: a skipped term there is also 0 times w)."""
+    The amin_j search takes the bracket rows alone where a bound shows the rest larger, and
+    U is padded to lanes of 8 (see below). Needs finite W (as the DOF-by-DOF sums do: a
+    skipped term there is also 0 times w)."""
     n = ph.shape[0]
     N = CH.shape[1]
     if N < 3:
@@ -642,54 +721,27 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
             LO[j] += 1.0 if c <= PH[j] else 0.0
     # amin_j: the smallest exponent lies in the bracket rows [lo0, lo1 + 1] unless a term
     # outside them is smaller; their bound (as in _basis_range: running minimum of h from that
-    # end, nearest centre) shows none is, else the rows are all of U
+    # end, nearest centre) shows none is, else the other rows of U are taken too
     b0, b1 = lo0, lo1 + 2
     for j in range(n8):
         AM[j] = np.inf
-    for _k in range(2):
-        for i in range(b0, b1):
-            c = CH[0, i]
-            h = CH[1, i]
-            fi = float(i)
-            for j in range(n8):
-                d = PH[j] - c
-                lj = LO[j]
-                a = h * d * d if (lj == fi) | (lj + 1.0 == fi) else h * (d * d)
-                m = AM[j]
-                AM[j] = a if a < m else m
-        bad = 0
-        if b0 > u0:
-            c = CH[0, b0 - 1]
-            hm = CH[2, b0 - 1]
-            for j in range(n8):
-                d = PH[j] - c
-                bad += 0 if hm * (d * d) >= AM[j] else 1
-        if b1 < u1:
-            c = CH[0, b1]
-            hm = CH[3, b1]
-            for j in range(n8):
-                d = PH[j] - c
-                bad += 0 if hm * (d * d) >= AM[j] else 1
-        if bad == 0:
-            break
-        b0, b1 = u0, u1
+    _amin_rows(PH, LO, AM, CH, b0, b1)
+    bad = 0
+    if b0 > u0:
+        bad += _n_not_above(PH, AM, CH[0, b0 - 1], CH[2, b0 - 1], 0.0)
+    if b1 < u1:
+        bad += _n_not_above(PH, AM, CH[0, b1], CH[3, b1], 0.0)
+    if bad:
+        _amin_rows(PH, LO, AM, CH, u0, b0)
+        _amin_rows(PH, LO, AM, CH, b1, u1)
+    # every term outside U: more than SKIP_EXPONENT above amin_j, in both roundings
     bad = 0
     for j in range(n8):
         bad += 0 if AM[j] < 1e100 else 1
     if u0 > 0:
-        c = CH[0, u0 - 1]
-        hm = CH[2, u0 - 1]
-        for j in range(n8):
-            d = PH[j] - c
-            m = AM[j]
-            bad += 0 if (hm * (d * d) - m > SKIP_EXPONENT) & (hm * d * d - m > SKIP_EXPONENT) else 1
+        bad += _n_not_above(PH, AM, CH[0, u0 - 1], CH[2, u0 - 1], SKIP_EXPONENT)
     if u1 < N:
-        c = CH[0, u1]
-        hm = CH[3, u1]
-        for j in range(n8):
-            d = PH[j] - c
-            m = AM[j]
-            bad += 0 if (hm * (d * d) - m > SKIP_EXPONENT) & (hm * d * d - m > SKIP_EXPONENT) else 1
+        bad += _n_not_above(PH, AM, CH[0, u1], CH[3, u1], SKIP_EXPONENT)
     if bad:
         return False
     for j in range(n8):
@@ -763,58 +815,6 @@ def _basis_dofs_union(ph, W, CH, B, with_df, F, DF):
             F[j] = f
             j += 1
     return True
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _basis_dofs_each(ph, W, CH, B, with_df, F, DF):
-    """:func:`_basis_dofs` DOF by DOF: the terms are those of :func:`_fill_slot` (same range,
-    same sums in the same order), but the exponentials of all DOFs go through one long loop of
-    :func:`_exp_neg`, which vectorises. B: scratch of at least n (N + 2) floats: the exponents,
-    then each DOF's range."""
-    n = ph.shape[0]
-    N = CH.shape[1]
-    o0, o1 = n * N, n * N + n
-    k = 0
-    lo = N - N - 1  # no guess for the first DOF (a run-time -1, see _basis_range)
-    for j in range(n):
-        s = ph[j]
-        i0, i1, amin, lo = _basis_range(s, CH, lo)  # the previous DOF's bracket as the guess
-        B[o0 + j] = i0
-        B[o1 + j] = i1
-        for i in range(i0, i1):
-            d = s - CH[0, i]
-            B[k] = CH[1, i] * d * d - amin
-            k += 1
-    for m in range(k):
-        a = B[m]
-        B[m] = _exp_neg(a) if a <= SKIP_EXPONENT else 0.0
-    k = 0
-    for j in range(n):
-        s = ph[j]
-        i0, i1 = int(B[o0 + j]), int(B[o1 + j])
-        sp = 0.0
-        for i in range(i1 - i0):
-            sp += B[k + i]
-        inv = 1.0 / sp
-        f = 0.0
-        if with_df:
-            dfa = 0.0
-            sx = 0.0
-            for i in range(i0, i1):
-                p = B[k + i - i0]
-                d = s - CH[0, i]
-                c = (-2.0 * CH[1, i] * d * p) * inv
-                sx += c
-                w = W[j, i]
-                f += (p * inv) * w
-                dfa += c * w
-            F[j] = f
-            DF[j] = dfa - f * sx
-        else:
-            for i in range(i0, i1):
-                f += (B[k + i - i0] * inv) * W[j, i]
-            F[j] = f
-        k += i1 - i0
 
 
 #: Rows of the stage-major scratch buffer: stage derivative k (4), the RK4 sum (4),
