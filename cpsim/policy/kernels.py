@@ -332,7 +332,7 @@ def _exp_neg(a):
     below 4e-18 relative) by Horner with fused multiply-adds, and 2^n from its bits."""
     x = -a
     nf = np.floor(x * _LOG2E + 0.5)
-    r = (x - nf * _LN2_HI) - nf * _LN2_LO
+    r = _fma(-nf, _LN2_HI, x) - nf * _LN2_LO  # = (x - nf _LN2_HI) - ..., that product exact
     p = 1.0 / 6227020800.0
     p = _fma(p, r, 1.0 / 479001600.0)
     p = _fma(p, r, 1.0 / 39916800.0)
