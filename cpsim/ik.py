@@ -1,11 +1,12 @@
 """Position inverse kinematics of a site over a chosen set of joints (Pinocchio).
 
-Bounded nonlinear least squares (scipy's trust-region reflective method) on the site
-position error, with the analytic frame Jacobian of Pinocchio. Joint limits are hard
-bounds; the joints not chosen stay at ``q0``. An optional posture term picks one solution
-of a redundant chain (e.g. a human-like elbow for the 4-DOF reach): the solver first
-minimises ``|p(q) - target|^2 + w |q - q_pref|^2`` and then removes the bias that the
-posture term leaves by a second, unweighted pass started from that solution.
+Bounded nonlinear least squares (the trust-region reflective method: :mod:`cpsim.trf`, a
+numpy port of scipy's) on the site position error, with the analytic frame Jacobian of
+Pinocchio. Joint limits are hard bounds; the joints not chosen stay at ``q0``. An optional
+posture term picks one solution of a redundant chain (e.g. a human-like elbow for the 4-DOF
+reach): the solver first minimises ``|p(q) - target|^2 + w |q - q_pref|^2`` and then removes
+the bias that the posture term leaves by a second, unweighted pass started from that
+solution.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import least_squares
 
 from cpsim.errors import InputError
 from cpsim.robot import Robot
+from cpsim.trf import least_squares_trf
 
 #: Damping [m] of the Gauss-Newton polishing steps (keeps steps bounded near singularities).
 _DAMPING = 1e-6
@@ -103,16 +104,15 @@ def solve_ik(
         def jac_w(x: np.ndarray) -> np.ndarray:
             return np.vstack([jacobian(x), eye])
 
-        res = least_squares(fun_w, x, jac=jac_w, bounds=(lo, hi), method="trf",
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_iter)
+        res = least_squares_trf(fun_w, jac_w, x, lo, hi, xtol=1e-12, ftol=1e-12,
+                                gtol=1e-12, max_nfev=max_iter)
         x = np.clip(res.x, lo + span, hi - span)
-        iterations += res.njev or 0
+        iterations += res.njev
 
     if posture_weight <= 0.0:
-        res = least_squares(lambda x: position(x) - target, x, jac=jacobian, bounds=(lo, hi),
-                            method="trf", xtol=1e-14, ftol=1e-14, gtol=1e-14,
-                            max_nfev=max_iter)
-        iterations += res.njev or 0
+        res = least_squares_trf(lambda x: position(x) - target, jacobian, x, lo, hi,
+                                xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=max_iter)
+        iterations += res.njev
         x = np.clip(res.x, lo, hi)
     # Polish: damped Gauss-Newton (minimum-norm steps, so it stays near the posture
     # solution), joints at a limit that the step pushes outwards are frozen for the step.

@@ -1,6 +1,9 @@
 """Figures of a run: plan against actual per driven joint, the phase (r, s), the torques.
 
-Perturbation windows are shaded as in the paper's Fig. 2. Matplotlib stays in this module.
+Perturbation windows are shaded as in the paper's Fig. 2. Matplotlib stays in this module,
+and pyplot out of it: a Figure on the Agg canvas draws the same PNG without pyplot's figure
+manager, backends and global state (a run's process stays smaller, see tests/
+test_run_memory.py).
 """
 
 from __future__ import annotations
@@ -9,12 +12,11 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from cpsim.kinds import KINDS  # noqa: E402
+from cpsim.kinds import KINDS
 
 #: Colour of each perturbation kind's shading (each kind's own, from the registry).
 KIND_COLOURS = {name: k.colour for name, k in KINDS.items()}
@@ -40,7 +42,9 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     n = len(driven)
     extra = [k for k in ("subgoal_error", "clearance_m") if k in log]
     rows = n + 2 + len(extra)
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 1.7 * rows + 0.8), sharex=True)
+    fig = Figure(figsize=(9, 1.7 * rows + 0.8))
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(rows, 1, sharex=True))
     perts = meta["perturbations"]
     for i, (ax, name) in enumerate(zip(axes[:n], driven, strict=True)):
         ax.plot(t, log["plan_y"][:, i], color="tab:blue", lw=1.6, label="plan y")
@@ -84,14 +88,14 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.clear()  # drop the artists now (a figure is a web of cycles the collector frees late)
     return path
 
 
 def plot_subgoals(ax: Any, t: np.ndarray, err: np.ndarray, seq: dict[str, Any]) -> None:
     """The subgoal schedule: each subgoal's distance from the arm, its scheduled time (dotted),
     the time it was fed (solid) and the first time within tolerance (a dot)."""
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, sg in enumerate(seq["subgoals"]):
         c = colours[i % len(colours)]
         scale = 100.0 if sg["kind"] == "target" else 1.0

@@ -78,3 +78,57 @@ def test_errors_name_the_valid_choices(robot):
         solve_ik(robot, TIP, [0.5, 0, 1.5], ["R_ELB"])
     with pytest.raises(InputError, match="target_xyz"):
         solve_ik(robot, TIP, [0.5, np.nan, 1.5], REACH)
+
+
+def test_trf_port_takes_scipys_steps(robot):
+    """cpsim.trf is a port of scipy's bounded trust-region reflective least squares (scipy.
+    optimize is not imported by a run); on the reach problems, from the home posture and from
+    random starts, with and without the posture term, and for unreachable targets (bounds
+    active: reflected steps), it gives scipy's solutions and evaluation counts. Measured bit-
+    identical; the tolerance leaves room for another LAPACK build only."""
+    import pinocchio as pin
+    from scipy.optimize import least_squares
+
+    from cpsim.trf import least_squares_trf
+
+    model, data, fid = robot.pin_model, robot.pin_data, robot.frame_id(TIP)
+    idx = robot.joint_indices(REACH)
+    lo, hi = robot.lower[idx], robot.upper[idx]
+    q = robot.home_q.copy()
+
+    def position(x):
+        q[idx] = x
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[fid].translation.copy()
+
+    def jacobian(x):
+        q[idx] = x
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        return pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, idx]
+
+    rng = np.random.default_rng(3)
+    _, points = robot.reach_targets()
+    shoulder = robot.site_position_pin(DB.site("right_shoulder"), robot.home_q)
+    targets = [*points[::3], shoulder + [2.0, 0.0, 0.0], shoulder + [1.5, 0.2, 0.0],
+               shoulder + [0.0, -1.2, -0.5], shoulder + [0.3, 0.9, 0.4]]
+    worst, same_counts = 0.0, 0
+    for i, target in enumerate(targets):
+        x0 = robot.home_q[idx] if i % 2 else rng.uniform(lo, hi)
+        w = np.sqrt(1e-2) if i % 3 == 0 else 0.0
+
+        def fun(x, target=target, w=w, x0=x0):
+            return np.concatenate([position(x) - target, w * (x - x0)])
+
+        def jac(x, w=w):
+            return np.vstack([jacobian(x), w * np.eye(len(idx))])
+
+        ref = least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", xtol=1e-14,
+                            ftol=1e-14, gtol=1e-14, max_nfev=200)
+        got = least_squares_trf(fun, jac, x0, lo, hi, xtol=1e-14, ftol=1e-14, gtol=1e-14,
+                                max_nfev=200)
+        assert np.all(got.x >= lo) and np.all(got.x <= hi)
+        worst = max(worst, float(np.abs(got.x - ref.x).max()))
+        same_counts += (got.nfev, got.njev, got.status) == (ref.nfev, ref.njev, ref.status)
+    assert worst <= 1e-9, worst
+    assert same_counts == len(targets)
