@@ -65,10 +65,29 @@ def save_log_file(path: str | Path, log: Mapping[str, np.ndarray], meta: dict[st
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
             with zf.open(info, "w", force_zip64=True) as f:
-                np.lib.format.write_array(f, np.asanyarray(arr), allow_pickle=False)
+                _write_npy(f, np.asanyarray(arr))
     run_json = path.with_name(RUN_JSON)
     run_json.write_text(json.dumps({**run_info, **host_info()}, indent=2) + "\n")
     return run_json
+
+
+#: Bytes of an array handed to the compressor at once (np.lib.format.write_array hands it the
+#: whole array as one bytes copy, and the compressed output comes back whole too).
+_WRITE_CHUNK = 1 << 18
+
+
+def _write_npy(f: Any, arr: np.ndarray) -> None:
+    """``np.lib.format.write_array(f, arr)``, byte for byte, without copying ``arr``: its
+    memory is written in slices of ``_WRITE_CHUNK`` bytes (a 10 s log held three extra copies
+    of its largest array, ~10 MB, while it was written)."""
+    if arr.dtype.hasobject or not (arr.flags.c_contiguous or arr.flags.f_contiguous):
+        np.lib.format.write_array(f, arr, allow_pickle=False)
+        return
+    np.lib.format.write_array_header_1_0(f, np.lib.format.header_data_from_array_1_0(arr))
+    flat = (arr.T if arr.flags.f_contiguous and not arr.flags.c_contiguous else arr).reshape(-1)
+    data = memoryview(flat.view(np.uint8))  # a view: no copy of the array
+    for i in range(0, len(data), _WRITE_CHUNK):
+        f.write(data[i:i + _WRITE_CHUNK])
 
 
 def host_info() -> dict[str, Any]:
