@@ -32,3 +32,39 @@ def test_a_hold_run_imports_neither_scipy_optimize_nor_pyplot():
     mods = set(res["modules"])
     assert {"cpsim.ik", "cpsim.trf", "matplotlib.figure"} <= mods  # the IK and plot ran
     assert not [m for m in FORBIDDEN if m in mods]
+
+
+def test_log_members_are_written_as_numpy_writes_them(tmp_path):
+    """log.npz members are written from views of the arrays in slices (no whole-array copy);
+    the bytes are np.lib.format.write_array's for every layout a log can hold, and load."""
+    import io
+    import zipfile
+
+    import numpy as np
+
+    from cpsim.sim.logfile import _WRITE_CHUNK, _write_npy
+
+    rng = np.random.default_rng(0)
+    arrays = {"c": rng.random((3 * _WRITE_CHUNK // 8 // 30 + 7, 30)),
+              "fortran": np.asfortranarray(rng.random((300, 7))),
+              "bool": rng.random((999, 30)) > 0.9, "empty": np.zeros((0, 3)),
+              "scalar": np.float64(3.0), "ints": np.arange(5), "meta": np.array("x" * 30000),
+              "strided": rng.random((50, 6))[:, ::2], "mocap": rng.random((20, 2, 3))}
+
+    def member(write, arr):
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            info = zipfile.ZipInfo("a.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w", force_zip64=True) as f:
+                write(f, np.asanyarray(arr))
+        return buf.getvalue()
+
+    for name, arr in arrays.items():
+        ours = member(_write_npy, arr)
+        assert ours == member(lambda f, a: np.lib.format.write_array(f, a, allow_pickle=False),
+                              arr), name
+        (tmp_path / f"{name}.npz").write_bytes(ours)
+        with np.load(tmp_path / f"{name}.npz") as z:
+            np.testing.assert_array_equal(z["a"], arr)
+            assert z["a"].dtype == np.asanyarray(arr).dtype
