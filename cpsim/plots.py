@@ -18,6 +18,11 @@ from matplotlib.figure import Figure
 
 from cpsim.kinds import KINDS
 
+#: Resolution of plot.png [dots per inch]; also the figure's own, so that the layout pass and
+#: the saved image share one Agg renderer (its pixel buffer is ~6 MB) instead of making two.
+_DPI = 110
+#: Width of plot.png [in].
+_FIG_WIDTH_IN = 9
 #: Colour of each perturbation kind's shading (each kind's own, from the registry).
 KIND_COLOURS = {name: k.colour for name, k in KINDS.items()}
 
@@ -34,6 +39,29 @@ def shade_perturbations(ax: Any, perturbations: list[dict[str, Any]], label: boo
                        label=p["label"] if label else None)
 
 
+def trace(ax: Any, t: np.ndarray, y: np.ndarray, **style: Any) -> None:
+    """``ax.plot(t, y, **style)`` through the points that show at the figure's resolution:
+    per pixel column of the figure, the first, lowest, highest and last sample (in time order),
+    so the line covers the pixels the full series covers. A 10 s log's 10001 samples per line
+    became ~4 copies each in matplotlib (its Line2D copies x and y and stacks them); the saved
+    figure looks the same."""
+    ax.plot(t[(keep := _shown(y, _FIG_WIDTH_IN * _DPI))], y[keep], **style)
+
+
+def _shown(y: np.ndarray, columns: int) -> np.ndarray | slice:
+    """Indices of ``y`` (n,) that :func:`trace` draws: all of them for a short or non-finite
+    series, else the first, argmin, argmax and last of ``columns`` equal runs of samples."""
+    n = len(y)
+    if n <= 4 * columns or not np.isfinite(y).all():
+        return slice(None)
+    size = -(-n // columns)
+    runs = np.concatenate([y, np.full(size * columns - n, y[-1])]).reshape(columns, size)
+    start = np.arange(columns) * size
+    idx = np.concatenate([start, start + runs.argmin(axis=1), start + runs.argmax(axis=1),
+                          np.minimum(start + size - 1, n - 1)])
+    return np.unique(np.minimum(idx, n - 1))
+
+
 def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path) -> Path:
     """Write the run's figure (PNG) and return its path."""
     t = log["t"]
@@ -42,24 +70,25 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     n = len(driven)
     extra = [k for k in ("subgoal_error", "clearance_m") if k in log]
     rows = n + 2 + len(extra)
-    fig = Figure(figsize=(9, 1.7 * rows + 0.8))
+    fig = Figure(figsize=(_FIG_WIDTH_IN, 1.7 * rows + 0.8), dpi=_DPI)
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(rows, 1, sharex=True))
     perts = meta["perturbations"]
     for i, (ax, name) in enumerate(zip(axes[:n], driven, strict=True)):
-        ax.plot(t, log["plan_y"][:, i], color="tab:blue", lw=1.6, label="plan y")
-        ax.plot(t, log["q"][:, didx[i]], color="k", lw=1.0, ls="--", label="actual q")
-        ax.plot(t, log["goal"][:, i], color="tab:green", lw=0.8, ls=":", label="goal g")
+        trace(ax, t, log["plan_y"][:, i], color="tab:blue", lw=1.6, label="plan y")
+        trace(ax, t, log["q"][:, didx[i]], color="k", lw=1.0, ls="--", label="actual q")
+        trace(ax, t, log["goal"][:, i], color="tab:green", lw=0.8, ls=":", label="goal g")
         if "nominal_y" in log:  # what the coupling cannot move: the fair metrics' reference
-            ax.plot(t, log["nominal_y"][:, i], color="0.55", lw=0.9, ls="-.",
-                    label="nominal plan")
+            trace(ax, t, log["nominal_y"][:, i], color="0.55", lw=0.9, ls="-.",
+                  label="nominal plan")
         ax.set_ylabel(f"{name}\n[rad]")
         shade_perturbations(ax, perts, label=(i == 0))
         if i == 0:
             ax.legend(loc="best", fontsize=7, ncol=4)
     ax = axes[n]
-    ax.plot(t, log["phase_r"], color="tab:blue", lw=1)
-    ax.plot(t, log["phase_s"], color="tab:orange", lw=1)
+    for key, colour in (("phase_r", "tab:blue"), ("phase_s", "tab:orange")):
+        for i in range(n):
+            trace(ax, t, log[key][:, i], color=colour, lw=1)
     ax.plot([], [], color="tab:blue", label="r (progress)")
     ax.plot([], [], color="tab:orange", label="s (basis phase)")
     ax.set_ylabel("phase")
@@ -67,7 +96,7 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     shade_perturbations(ax, perts)
     ax = axes[n + 1]
     for i, name in enumerate(driven):
-        ax.plot(t, log["tau"][:, didx[i]], lw=1, label=name)
+        trace(ax, t, log["tau"][:, didx[i]], lw=1, label=name)
     ax.set_ylabel("torque\n[N m]")
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=7, ncol=min(n, 4))
@@ -76,7 +105,7 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
         if key == "subgoal_error":
             plot_subgoals(ax, t, log[key], meta["sequence"])
         else:
-            ax.plot(t, log[key] * 100.0, color="tab:brown", lw=1.2, label="arm clearance")
+            trace(ax, t, log[key] * 100.0, color="tab:brown", lw=1.2, label="arm clearance")
             ax.axhline(0.0, color="k", lw=0.6)
             ax.set_ylabel("clearance\n[cm]")
             ax.legend(loc="best", fontsize=7)
@@ -87,7 +116,7 @@ def plot_run(log: dict[str, np.ndarray], meta: dict[str, Any], path: str | Path)
     fig.suptitle(f"{meta['name']} ({status})")
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=_DPI)
     fig.clear()  # drop the artists now (a figure is a web of cycles the collector frees late)
     return path
 
@@ -99,7 +128,7 @@ def plot_subgoals(ax: Any, t: np.ndarray, err: np.ndarray, seq: dict[str, Any]) 
     for i, sg in enumerate(seq["subgoals"]):
         c = colours[i % len(colours)]
         scale = 100.0 if sg["kind"] == "target" else 1.0
-        ax.plot(t, err[:, i] * scale, color=c, lw=1.2, label=sg["label"])
+        trace(ax, t, err[:, i] * scale, color=c, lw=1.2, label=sg["label"])
         ax.axvline(sg["at_s"], color=c, ls=":", lw=1)
         if sg["fed_at_s"] is not None:
             ax.axvline(sg["fed_at_s"], color=c, lw=1)

@@ -68,3 +68,28 @@ def test_log_members_are_written_as_numpy_writes_them(tmp_path):
         with np.load(tmp_path / f"{name}.npz") as z:
             np.testing.assert_array_equal(z["a"], arr)
             assert z["a"].dtype == np.asanyarray(arr).dtype
+
+
+def test_plot_traces_keep_each_pixel_columns_extremes():
+    """plot.png draws, per pixel column, a series' first, lowest, highest and last samples
+    (matplotlib copied every sample of every line ~4 times): the column extremes and the ends
+    survive, in time order; short or non-finite series are drawn whole."""
+    import numpy as np
+
+    from cpsim.plots import _shown
+
+    rng = np.random.default_rng(1)
+    columns = 50
+    for n in (10001, 4 * columns + 1, 999_983):
+        y = np.cumsum(rng.normal(size=n))
+        y[rng.integers(n)] = 1e3  # a spike must show
+        keep = _shown(y, columns)
+        assert np.all(np.diff(keep) > 0) and keep[0] == 0 and keep[-1] == n - 1
+        assert len(keep) <= 4 * columns < n
+        size = -(-n // columns)
+        for c in range(-(-n // size)):
+            run = y[c * size:(c + 1) * size]
+            kept = y[keep[(keep >= c * size) & (keep < (c + 1) * size)]]
+            assert kept.min() == run.min() and kept.max() == run.max()
+    assert _shown(np.arange(4.0 * columns), columns) == slice(None)
+    assert _shown(np.r_[np.zeros(10000), np.nan], columns) == slice(None)
