@@ -1,8 +1,9 @@
 """What a ``cpsim run`` process loads: no heavy module it does not need (peak RSS, issue 18).
 
-The bench row ``peak RSS, hold 10 s with its log`` measures the memory; this test pins the
-imports that would silently bring ~10-40 MB back (a run's IK is cpsim.trf, its plot is drawn
-on a matplotlib Figure without pyplot).
+The bench row ``peak RSS, hold 10 s with its log`` measures the memory; these tests pin what
+would silently bring 5-12 MB each back: the imports (a run's IK is cpsim.trf, its hand path
+deviation needs no k-d tree, its plot is a matplotlib Figure without pyplot), the log written
+without a copy of each array, and the plot's lines thinned to what its pixels show.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+
+import pytest
 
 _SNIPPET = """
 import json, sys, tempfile
@@ -20,11 +23,11 @@ print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
 """
 
 #: Modules a `cpsim run hold` must not import (scipy.linalg comes with numba, which asks it
-#: for BLAS; scipy.spatial is the metrics' k-d tree).
-FORBIDDEN = ("scipy.optimize", "matplotlib.pyplot")
+#: for BLAS).
+FORBIDDEN = ("scipy.optimize", "scipy.spatial", "matplotlib.pyplot")
 
 
-def test_a_hold_run_imports_neither_scipy_optimize_nor_pyplot():
+def test_a_hold_run_imports_no_scipy_optimize_spatial_nor_pyplot():
     out = subprocess.run([sys.executable, "-c", _SNIPPET], check=True, capture_output=True,
                          text=True, timeout=300)
     res = json.loads(out.stdout.strip().splitlines()[-1])
@@ -93,3 +96,31 @@ def test_plot_traces_keep_each_pixel_columns_extremes():
             assert kept.min() == run.min() and kept.max() == run.max()
     assert _shown(np.arange(4.0 * columns), columns) == slice(None)
     assert _shown(np.r_[np.zeros(10000), np.nan], columns) == slice(None)
+
+
+def test_path_deviation_without_a_kd_tree_is_exact():
+    """hand_path_deviation_m orders and bounds the points by a near vertex found without
+    scipy.spatial (cpsim.sim.metrics.near_vertices); the answer stays the brute-force one on
+    paths longer than its chunks, with a held posture (a cluster of samples), a time lag and
+    points far away."""
+    import numpy as np
+
+    from cpsim.sim.metrics import near_vertices, path_deviation
+
+    def brute(path, ref):
+        a, ab = ref[:-1], ref[1:] - ref[:-1]
+        u = np.clip(np.einsum("pij,ij->pi", path[:, None] - a, ab)
+                    / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+        return float(np.sqrt(((a + u[..., None] * ab - path[:, None]) ** 2).sum(2))
+                     .min(axis=1).max())
+
+    rng = np.random.default_rng(2)
+    t = np.linspace(0.0, 1.0, 700)[:, None]
+    reach = np.hstack([np.sin(3 * t), np.cos(2 * t), t]) * np.minimum(t * 4, 1.0)  # then holds
+    cases = [(reach + rng.normal(scale=0.01, size=reach.shape), reach),
+             (np.roll(reach, 90, axis=0), reach),  # the same path, late
+             (rng.random((300, 3)), reach), (reach[:1] + 0.1, reach), (reach, reach[:2])]
+    for path, ref in cases:
+        assert path_deviation(path, ref) == pytest.approx(brute(path, ref), rel=1e-12, abs=1e-15)
+        v = near_vertices(path, ref)
+        assert v.shape == (len(path),) and v.min() >= 0 and v.max() < len(ref)

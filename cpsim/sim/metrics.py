@@ -31,6 +31,10 @@ PHASE_DONE = 0.95
 POST_RELEASE_S = 0.5
 #: Points of the hand path compared at once with the nominal path (bounds the memory used).
 _PATH_CHUNK = 16
+#: Points of the hand path given a near vertex at once (bounds the memory of near_vertices).
+_VERTEX_CHUNK = 256
+#: Vertices either side of a point's own time that near_vertices tries (samples).
+_SAME_TIME_SPAN = 8
 
 
 def _first_settled(ok: np.ndarray) -> int | None:
@@ -150,10 +154,8 @@ def path_deviation(path: np.ndarray, reference: np.ndarray) -> float | None:
     a, b = reference[:-1], reference[1:]
     ab = b - a
     ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    from scipy.spatial import cKDTree
-
     # The nearest polyline point is almost always on a segment next to the nearest vertex.
-    vertex = cKDTree(reference).query(path)[1]
+    vertex = near_vertices(path, reference)
     seg = np.clip(vertex[:, None] + [-1, 0], 0, len(a) - 1)  # (P, 2)
     pa = path[:, None, :] - a[seg]
     u = np.clip(np.sum(pa * ab[seg], axis=2) / ab2[seg], 0.0, 1.0)
@@ -169,6 +171,39 @@ def path_deviation(path: np.ndarray, reference: np.ndarray) -> float | None:
         d2 = np.sum((a + u[..., None] * ab - p) ** 2, axis=2)
         worst = max(worst, float(np.sqrt(d2.min(axis=1)).max()))
     return worst
+
+
+def near_vertices(path: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Index of a vertex of ``reference`` (R, 3) near each point of ``path`` (P, 3): the
+    nearest of the 2k + 1 vertices around the nearest of every k-th one (k = sqrt R) and of the
+    vertices around the point's own time (the two are sampled at the same ticks).
+
+    :func:`path_deviation` is exact with any vertex (it only orders and bounds the points
+    with them); a near one keeps it fast. Nearly always the nearest, at P sqrt(R) cost,
+    without a k-d tree (scipy.spatial costs a run ~9 MB resident).
+    """
+    n_p, n_r = len(path), len(reference)
+    k = max(1, math.isqrt(n_r))
+    coarse = reference[::k]
+    around = np.arange(-(k // 2) - 1, k // 2 + 2)  # a coarse vertex's share, and one more
+    own_time = np.arange(-_SAME_TIME_SPAN, _SAME_TIME_SPAN + 1)
+    same_time = np.rint(np.arange(n_p) * ((n_r - 1) / max(n_p - 1, 1))).astype(np.intp)
+    ref = np.ascontiguousarray(reference.T)  # (3, R): gathers of one coordinate are fast
+    out = np.empty(n_p, dtype=np.intp)
+    for i in range(0, n_p, _VERTEX_CHUNK):
+        p = path[i:i + _VERTEX_CHUNK]
+        c = _sq(p[:, None] - coarse).argmin(axis=1) * k
+        cand = np.clip(np.concatenate([c[:, None] + around,
+                                       same_time[i:i + len(p), None] + own_time], axis=1),
+                       0, n_r - 1)
+        d = sum((ref[j].take(cand) - p[:, j, None]) ** 2 for j in range(3))
+        out[i:i + len(p)] = cand[np.arange(len(p)), d.argmin(axis=1)]
+    return out
+
+
+def _sq(d: np.ndarray) -> np.ndarray:
+    """Squared lengths of the vectors along the last axis."""
+    return np.einsum("...i,...i->...", d, d)
 
 
 def _phase_delay(t: np.ndarray, r: np.ndarray, nominal_r: np.ndarray) -> float | None:
