@@ -151,6 +151,8 @@ class _Scene:
     #: robot's path, on_path_s, moves with the run's goal while the scene stays the same).
     xml: _Lru = dataclasses.field(default_factory=lambda: _Lru(MAX_POLICIES))
     ik: dict = dataclasses.field(default_factory=dict)
+    #: Scratch MjData for the runs' hand paths (each run's model is a same-sized copy).
+    fk_data: Any = None
 
 
 class RunCache:
@@ -244,6 +246,12 @@ class CachedSimulation(Simulation):
             entry["nominal_hand_xyz"] = self._fingertip(self._nominal_postures(nominal_y[ks]))
         return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
                 "nominal_hand_xyz": entry["nominal_hand_xyz"].copy()}
+
+    def _kinematics_data(self) -> mujoco.MjData:
+        entry = self._pieces.entry
+        if entry.fk_data is None:
+            entry.fk_data = super()._kinematics_data()
+        return entry.fk_data
 
     def robot_xml(self) -> str | None:  # type: ignore[override]
         """The scene's XML, made once per scene, and only when a log is kept."""

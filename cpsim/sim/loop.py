@@ -341,16 +341,31 @@ class Simulation:
         qs[:, self.driven_idx] = driven_rows
         return qs
 
+    def _kinematics_data(self) -> mujoco.MjData:
+        """Scratch MjData for kinematics after the run (the run's own data keeps its state).
+        Made once: a new MjData costs about 0.5 ms, as much as a hundred samples."""
+        if getattr(self, "_fk_data", None) is None:
+            self._fk_data = mujoco.MjData(self.model)
+        return self._fk_data
+
     def _fingertip(self, qs: np.ndarray) -> np.ndarray:
         """Right fingertip positions (S, 3) [m] at joint angles ``qs`` (S, 30), by MuJoCo."""
-        m, d = self.model, mujoco.MjData(self.model)
+        m, d = self.model, self._kinematics_data()
         site = m.site(self.robot.spec.site("right_fingertip")).id
         qadr = self.robot.qpos_adr
+        # views written and read per sample (a fancy index costs more than the copy)
+        q0 = int(qadr[0]) if len(qadr) else 0
+        contiguous = np.array_equal(qadr, np.arange(q0, q0 + len(qadr)))
+        qv = d.qpos[q0:q0 + len(qadr)] if contiguous else None
+        tip = d.site_xpos[site]
         out = np.empty((qs.shape[0], 3))
         for i, q in enumerate(qs):
-            d.qpos[qadr] = q
+            if qv is not None:
+                qv[:] = q
+            else:
+                d.qpos[qadr] = q
             mujoco.mj_kinematics(m, d)
-            out[i] = d.site_xpos[site]
+            out[i] = tip
         return out
 
     def _hooks(self, k: int, starts: dict, stops: dict) -> None:
