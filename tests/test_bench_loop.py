@@ -47,10 +47,12 @@ def _assert_same_log(a, b):
 @pytest.mark.parametrize("name, duration", [
     ("reach", 1.0), ("hold", 1.6), ("hold_open_loop", 1.6), ("sensor_delay", 1.5),
     ("sensor_noise", 1.5), ("weak_actuator", 2.7), ("goal_switch", 1.5), ("obstacle", 2.0),
-    ("push", 1.5), ("two_arms", 1.0),
+    ("push", 1.5), ("two_arms", 1.0), ("push@500hz", 1.0), ("avoid_sphere", 1.0),
 ])
 def test_fused_kernels_give_the_reference_log_bit_for_bit(name, duration):
     over = {"run.duration_s": duration}
+    if name.endswith("@500hz"):  # two physics steps per tick: the hand path read after the first
+        name, over["run.control_hz"] = name.split("@")[0], 500
     if name.startswith("sensor"):
         # A fault that reaches the servo takes the reference path; one that reaches only the
         # policy has the fused path to compare.
@@ -59,6 +61,8 @@ def test_fused_kernels_give_the_reference_log_bit_for_bit(name, duration):
     (fast, sim_f), (ref, sim_r) = _both(sc)
     _assert_same_log(fast, ref)
     np.testing.assert_array_equal(sim_f.last_fed, sim_r.last_fed)
+    # The fused loop read the arm's hand path during the run (the reference computes it after)
+    assert sim_f._live_hand is not None and sim_r._live_hand is None
 
 
 #: A goal of 2000 rad on the shoulder (refused in a scenario), uncoupled: the plan runs past

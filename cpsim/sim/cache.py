@@ -244,7 +244,7 @@ class CachedSimulation(Simulation):
         ks = self._hand_ticks(q.shape[0])
         if "nominal_hand_xyz" not in entry:  # the plan's hand path, on this scene's kinematics
             entry["nominal_hand_xyz"] = self._fingertip(self._nominal_postures(nominal_y[ks]))
-        return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
+        return {"hand_k": ks, "hand_xyz": self._arm_hand_path(q, ks),
                 "nominal_hand_xyz": entry["nominal_hand_xyz"].copy()}
 
     def _kinematics_data(self) -> mujoco.MjData:

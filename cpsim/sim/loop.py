@@ -240,6 +240,7 @@ class Simulation:
         starts, stops, log_active = self._schedule(n)
         counters = self.data.warning.number  # a view: MuJoCo's per-kind warning counts
         counters[:] = 0
+        self._live_hand = None
         t0 = time.perf_counter()
         with _captured_mujoco_warnings() as texts:
             if self._kernels_apply():
@@ -249,6 +250,7 @@ class Simulation:
         self.loop_time_s = time.perf_counter() - t0
         if diverged_at is None and counters.any():  # the last physics step warned
             diverged_at, code = n - 1, MJ_WARNING
+            self._live_hand = None  # (MuJoCo reset the state within that step)
         if progress is not None:
             progress(1.0)
         end = n if diverged_at is None else diverged_at + 1
@@ -326,8 +328,18 @@ class Simulation:
         (hand_xyz) and for the nominal plan on the nominal posture (nominal_hand_xyz); hand_k
         holds the tick of each sample."""
         ks = self._hand_ticks(q.shape[0])
-        return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
+        return {"hand_k": ks, "hand_xyz": self._arm_hand_path(q, ks),
                 "nominal_hand_xyz": self._fingertip(self._nominal_postures(nominal_y[ks]))}
+
+    #: The fingertip at the hand-path ticks as the fused loop read it (None when not read).
+    _live_hand: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _arm_hand_path(self, q: np.ndarray, ks: np.ndarray) -> np.ndarray:
+        """The arm's fingertip at ticks ks: as the loop read it, else from the logged q."""
+        live = self._live_hand
+        if live is not None and np.array_equal(live[0], ks):
+            return live[1]
+        return self._fingertip(q[ks])
 
     def _hand_ticks(self, n: int) -> np.ndarray:
         """Ticks of the hand-path samples: every HAND_SAMPLE_S and the last, (S,) int64."""
@@ -498,6 +510,15 @@ class Simulation:
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
+        # The fingertip at the hand-path ticks, read after the tick's (first) physics step:
+        # mj_step's forward pass computed it from the q logged at that tick, with the same
+        # kinematics as _fingertip (tests/test_bench_loop.py compares with the reference path,
+        # which computes it afterwards). Not with RK4, whose last pass is at a later state.
+        hand_ks = self._hand_ticks(n) if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4 \
+            else np.zeros(0, np.int64)
+        hand_xyz = np.empty((len(hand_ks), 3))
+        tip = d.site_xpos[m.site(self.robot.spec.site("right_fingertip")).id]
+        hi, next_hand = 0, int(hand_ks[0]) if len(hand_ks) else -1
         # Sensing and the policy are split only on ticks with Python work between them; a
         # sensor fault is switched on and off at hook ticks, so ``split`` changes only there.
         split = bool(addons) or self.sensor is not None or bool(self._ticking)
@@ -533,10 +554,13 @@ class Simulation:
             if code:
                 diverged_at = k
                 break
-            if n_sub == 1:
-                step(m, d)
-            else:
-                for _ in range(n_sub):
+            step(m, d)
+            if k == next_hand:
+                hand_xyz[hi] = tip
+                hi += 1
+                next_hand = int(hand_ks[hi]) if hi < len(hand_ks) else -1
+            if n_sub > 1:
+                for _ in range(n_sub - 1):
                     step(m, d)
             if d.ncon:
                 con_log[k, 0] = _contact_normal_force(m, d)
@@ -548,6 +572,10 @@ class Simulation:
         col["saturated"] = col["saturated"] != 0.0
         col["contact_force"] = col["contact_force"][:, 0]
         col["mocap_pos"] = col["mocap_pos"].reshape(n, nmoc, 3)
+        # Only a run that ended normally has every sample (and none from a step that warned:
+        # run() checks the counters after the last step).
+        self._live_hand = (hand_ks, hand_xyz) if diverged_at is None and hi == len(hand_ks) \
+            and len(hand_ks) else None
         return col, diverged_at, code
 
     def robot_xml(self) -> str:
