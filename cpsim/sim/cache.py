@@ -151,6 +151,8 @@ class _Scene:
     #: robot's path, on_path_s, moves with the run's goal while the scene stays the same).
     xml: _Lru = dataclasses.field(default_factory=lambda: _Lru(MAX_POLICIES))
     ik: dict = dataclasses.field(default_factory=dict)
+    #: Scratch MjData for the runs' hand paths (each run's model is a same-sized copy).
+    fk_data: Any = None
 
 
 class RunCache:
@@ -242,8 +244,14 @@ class CachedSimulation(Simulation):
         ks = self._hand_ticks(q.shape[0])
         if "nominal_hand_xyz" not in entry:  # the plan's hand path, on this scene's kinematics
             entry["nominal_hand_xyz"] = self._fingertip(self._nominal_postures(nominal_y[ks]))
-        return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
+        return {"hand_k": ks, "hand_xyz": self._arm_hand_path(q, ks),
                 "nominal_hand_xyz": entry["nominal_hand_xyz"].copy()}
+
+    def _kinematics_data(self) -> mujoco.MjData:
+        entry = self._pieces.entry
+        if entry.fk_data is None:
+            entry.fk_data = super()._kinematics_data()
+        return entry.fk_data
 
     def robot_xml(self) -> str | None:  # type: ignore[override]
         """The scene's XML, made once per scene, and only when a log is kept."""
