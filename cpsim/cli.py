@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -71,10 +72,20 @@ def _overrides(items: Sequence[str]) -> dict[str, Any]:
     return dict(parse_override(s) for s in items)
 
 
+def _no_opengl_unless_rendering(args: argparse.Namespace, scenario: Any) -> None:
+    """A ``cpsim run`` process that draws no frame loads no OpenGL stack. MuJoCo picks its GL
+    backend from MUJOCO_GL once, on import (EGL and PyOpenGL are ~7 MB resident), so this is
+    decided before MuJoCo is imported, and only for a process that is this command (``main``
+    called with the process's own arguments): a caller that goes on in the same process may
+    still render. A scenario with an addon (vision renders its eye cameras) keeps GL."""
+    if (getattr(args, "own_process", False) and not args.video and not scenario.extra
+            and "mujoco" not in sys.modules):
+        os.environ["MUJOCO_GL"] = "disable"
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from cpsim.outputs import check_out_dir, write_run
     from cpsim.scenario import load_scenario
-    from cpsim.sim import run
 
     overrides = _overrides(args.set)
     if args.seed is not None:
@@ -82,6 +93,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.robot is not None:
         overrides["robot.name"] = args.robot
     scenario = load_scenario(args.scenario, overrides)
+    _no_opengl_unless_rendering(args, scenario)
+    from cpsim.sim import run
+
     video_opts = _video_options(args) if args.video else None
     # The name cannot leave out/ (load_scenario checks it); a bad --out is refused now, not
     # after the simulation.
@@ -361,6 +375,8 @@ def _add_video_args(p: argparse.ArgumentParser) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    #: This process runs this command alone (the console script; not a caller passing argv).
+    args.own_process = argv is None
     if not getattr(args, "command", None):
         parser.print_help()
         return 0

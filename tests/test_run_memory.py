@@ -37,6 +37,33 @@ def test_a_hold_run_imports_no_scipy_optimize_spatial_nor_pyplot():
     assert not [m for m in FORBIDDEN if m in mods]
 
 
+#: `cpsim run` as its own process (main() with the process's own argv), then its modules.
+_OWN_PROCESS = """
+import json, sys
+from cpsim.cli import main
+sys.argv = ["cpsim", *sys.argv[1:]]
+code = main()
+print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
+"""
+
+
+@pytest.mark.parametrize("extra, opengl", [([], False), (["--video", "--width", "64",
+                                                             "--height", "48"], True)])
+def test_a_run_that_draws_no_frame_loads_no_opengl(tmp_path, extra, opengl):
+    """With MUJOCO_GL=egl a `cpsim run` that renders nothing does not load EGL and PyOpenGL
+    (~7 MB); with --video it does, and writes the video."""
+    import os
+
+    out = subprocess.run([sys.executable, "-c", _OWN_PROCESS, "run", "reach", "--set",
+                          "run.duration_s=0.3", "--out", str(tmp_path / "r"), *extra],
+                         check=True, capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "MUJOCO_GL": "egl"})
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["code"] == 0
+    assert ("OpenGL" in res["modules"]) is opengl
+    assert (tmp_path / "r" / "video.mp4").exists() is opengl
+
+
 def test_log_members_are_written_as_numpy_writes_them(tmp_path):
     """log.npz members are written from views of the arrays in slices (no whole-array copy);
     the bytes are np.lib.format.write_array's for every layout a log can hold, and load."""

@@ -116,33 +116,38 @@ def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
 # VmHWM, not ru_maxrss: on Linux a child's ru_maxrss starts from the RSS of the process it was
 # forked from (the benchmark itself, a few hundred MB), whereas VmHWM belongs to its own image.
 # The child is what a user runs: ``cpsim run SCENARIO --set run.duration_s=D`` (log and plot).
-_RSS_SNIPPET = """
-import json, os, sys, tempfile
-def hwm_kb():
-    with open("/proc/self/status") as f:
-        return int(next(l for l in f if l.startswith("VmHWM")).split()[1])
+_BASE_SNIPPET = """
 import cpsim.sim, cpsim.scenario
-base = hwm_kb()
-from cpsim.cli import main
-with tempfile.TemporaryDirectory() as d:
-    main(["run", sys.argv[1], "--set", f"run.duration_s={sys.argv[2]}", "--out", d])
-    peak = hwm_kb()
-    size = os.path.getsize(os.path.join(d, "log.npz"))
-    plot = os.path.exists(os.path.join(d, "plot.png"))
-    log = cpsim.sim.load_log(os.path.join(d, "log.npz")).log
-print(json.dumps({"base_kb": base, "peak_kb": peak, "npz_bytes": size, "plot": plot,
-                  "log_bytes": sum(v.nbytes for v in log.values()), "ticks": len(log["t"])}))
+with open("/proc/self/status") as f:
+    print(int(next(l for l in f if l.startswith("VmHWM")).split()[1]))
 """
 
 
 def peak_rss(scenario: str = "hold", duration_s: float = 10.0) -> dict[str, float]:
-    """Peak RSS [kB] of a fresh interpreter running ``cpsim run scenario`` for ``duration_s``
-    (log and plot written), with the peak after importing the runner and the log size (Linux:
-    /proc VmHWM)."""
-    out = subprocess.run([sys.executable, "-c", _RSS_SNIPPET, scenario, str(duration_s)],
-                         env=_child_env(), check=True, capture_output=True, text=True,
-                         timeout=600)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    """Peak RSS [kB] of the command ``cpsim run scenario --set run.duration_s=...`` in a process
+    of its own (log and plot written; Linux: the child's ru_maxrss, as /usr/bin/time reports
+    it), with the peak of a process that only imports the runner and the log's size."""
+    from cpsim.sim import load_log
+
+    base = int(subprocess.run([sys.executable, "-c", _BASE_SNIPPET], env=_child_env(),
+                              check=True, capture_output=True, text=True, timeout=600
+                              ).stdout.split()[-1])
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [sys.executable, "-m", "cpsim.cli", "run", scenario, "--set",
+               f"run.duration_s={duration_s}", "--out", d]
+        with tempfile.TemporaryFile() as err:
+            proc = subprocess.Popen(cmd, env=_child_env(), stdout=subprocess.DEVNULL,
+                                    stderr=err)
+            _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak, not all children's
+            proc.returncode = code = os.waitstatus_to_exitcode(status)
+            if code != 0:
+                err.seek(0)
+                raise subprocess.CalledProcessError(code, cmd, stderr=err.read().decode()[-300:])
+        size = os.path.getsize(os.path.join(d, "log.npz"))
+        plot = os.path.exists(os.path.join(d, "plot.png"))
+        log = load_log(os.path.join(d, "log.npz")).log
+    return {"base_kb": base, "peak_kb": usage.ru_maxrss, "npz_bytes": size, "plot": plot,
+            "log_bytes": sum(v.nbytes for v in log.values()), "ticks": len(log["t"])}
 
 
 def _child_env(**extra: str) -> dict[str, str]:
