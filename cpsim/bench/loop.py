@@ -116,38 +116,47 @@ def floor_us(scenario: Any, result: Any) -> tuple[float, float]:
 # VmHWM, not ru_maxrss: on Linux a child's ru_maxrss starts from the RSS of the process it was
 # forked from (the benchmark itself, a few hundred MB), whereas VmHWM belongs to its own image.
 # The child is what a user runs: ``cpsim run SCENARIO --set run.duration_s=D`` (log and plot).
-_BASE_SNIPPET = """
+_HWM = """
+def hwm_kb():
+    with open("/proc/self/status") as f:
+        return int(next(l for l in f if l.startswith("VmHWM")).split()[1])
+"""
+# The runner imported alone: the floor of a run's memory.
+_BASE_SNIPPET = _HWM + """
 import cpsim.sim, cpsim.scenario
-with open("/proc/self/status") as f:
-    print(int(next(l for l in f if l.startswith("VmHWM")).split()[1]))
+print(hwm_kb())
+"""
+# ``cpsim run`` as the process's own command (main() reads sys.argv, as the console script).
+_RSS_SNIPPET = _HWM + """
+import json, os, sys, tempfile
+from cpsim.cli import main
+with tempfile.TemporaryDirectory() as d:
+    sys.argv = ["cpsim", "run", sys.argv[1], "--set", f"run.duration_s={sys.argv[2]}", "--out", d]
+    code = main()
+    peak = hwm_kb()
+    size = os.path.getsize(os.path.join(d, "log.npz"))
+    plot = os.path.exists(os.path.join(d, "plot.png"))
+    from cpsim.sim import load_log
+    log = load_log(os.path.join(d, "log.npz")).log
+print(json.dumps({"code": code, "peak_kb": peak, "npz_bytes": size, "plot": plot,
+                  "log_bytes": sum(v.nbytes for v in log.values()), "ticks": len(log["t"])}))
 """
 
 
 def peak_rss(scenario: str = "hold", duration_s: float = 10.0) -> dict[str, float]:
-    """Peak RSS [kB] of the command ``cpsim run scenario --set run.duration_s=...`` in a process
-    of its own (log and plot written; Linux: the child's ru_maxrss, as /usr/bin/time reports
-    it), with the peak of a process that only imports the runner and the log's size."""
-    from cpsim.sim import load_log
-
-    base = int(subprocess.run([sys.executable, "-c", _BASE_SNIPPET], env=_child_env(),
+    """Peak RSS [kB] of ``cpsim run scenario --set run.duration_s=...`` as a process of its
+    own (log and plot written), and the peak of a process that only imports the runner
+    (Linux: /proc VmHWM; ``ru_maxrss`` is not used: a child inherits the high-water mark of
+    the process it was forked from)."""
+    def child(snippet: str, *args: str) -> str:
+        return subprocess.run([sys.executable, "-c", snippet, *args], env=_child_env(),
                               check=True, capture_output=True, text=True, timeout=600
-                              ).stdout.split()[-1])
-    with tempfile.TemporaryDirectory() as d:
-        cmd = [sys.executable, "-m", "cpsim.cli", "run", scenario, "--set",
-               f"run.duration_s={duration_s}", "--out", d]
-        with tempfile.TemporaryFile() as err:
-            proc = subprocess.Popen(cmd, env=_child_env(), stdout=subprocess.DEVNULL,
-                                    stderr=err)
-            _, status, usage = os.wait4(proc.pid, 0)  # this child's own peak, not all children's
-            proc.returncode = code = os.waitstatus_to_exitcode(status)
-            if code != 0:
-                err.seek(0)
-                raise subprocess.CalledProcessError(code, cmd, stderr=err.read().decode()[-300:])
-        size = os.path.getsize(os.path.join(d, "log.npz"))
-        plot = os.path.exists(os.path.join(d, "plot.png"))
-        log = load_log(os.path.join(d, "log.npz")).log
-    return {"base_kb": base, "peak_kb": usage.ru_maxrss, "npz_bytes": size, "plot": plot,
-            "log_bytes": sum(v.nbytes for v in log.values()), "ticks": len(log["t"])}
+                              ).stdout.strip().splitlines()[-1]
+
+    res = json.loads(child(_RSS_SNIPPET, scenario, str(duration_s)))
+    if res.pop("code") != 0:
+        raise ValueError(f"cpsim run {scenario} failed")
+    return {"base_kb": int(child(_BASE_SNIPPET)), **res}
 
 
 def _child_env(**extra: str) -> dict[str, str]:
