@@ -159,8 +159,11 @@ class Policy(abc.ABC):
 
     def _bind(self) -> None:
         """Pre-bind the kernel and its array arguments: a step then costs one dispatch."""
-        self._fn = K.step_numba if self.backend == "numba" else K.step_numpy
         self._args = (self._kind_code, self._S, self.weights_, self._CH, self._Q, self._P)
+        # the step of each coupling for this kind (compiled: one variant each, see step_kernel)
+        pick = K.step_kernel if self.backend == "numba" else K.step_numpy_kernel
+        self._free, self._coupled = pick(self._kind_code, 0), pick(self._kind_code, 1)
+        self._bound = self._args[1:]
 
     # ------------------------------------------------------------------ fit quality
     @property
@@ -357,7 +360,7 @@ class Policy(abc.ABC):
             raise InputError(f"dt must be > 0 [s]; got {dt!r}; allowed: a step of at most "
                              f"{MAX_DURATION_S:g} s")
         if y_actual is None:
-            self._fn(*self._args, float(dt), self._zero, 0, self._m)
+            self._free(*self._bound, float(dt), self._zero, self._m)
         else:
             ya = y_actual
             # fast path: a float64 ndarray of the right shape goes straight to the kernel
@@ -367,7 +370,7 @@ class Policy(abc.ABC):
                 ya = np.ascontiguousarray(y_actual, dtype=np.float64)
                 if ya.shape != self._shape:
                     raise InputError(f"y_actual must have shape ({self.n_dof},); got {ya.shape}")
-            if self._fn(*self._args, float(dt), ya, 1, self._m):
+            if self._coupled(*self._bound, float(dt), ya, self._m):
                 raise InputError(f"y_actual must be finite; got {ya} (the state was not advanced)")
         return self._views
 

@@ -42,6 +42,7 @@ so a coarse control rate still integrates the same plan.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
@@ -201,6 +202,16 @@ def _substep_numpy(kind, S, W, CH, P, dt, ya, coupled, method) -> None:
             k4 = rhs(*[X[i] + dt * k3[i] for i in range(3)])
             new = [X[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(3)]
         S[R_V], S[R_Y], S[R_RHO] = new
+
+
+def step_numpy_kernel(kind: int, coupled: int) -> Any:
+    """:func:`step_numpy` for one kind and coupling, with the signature of
+    :func:`step_kernel`'s variants: ``step(S, W, CH, Q, P, dt, ya, method)``."""
+
+    def step(S, W, CH, Q, P, dt, ya, method):
+        return step_numpy(kind, S, W, CH, Q, P, dt, ya, coupled, method)
+
+    return step
 
 
 def rollout_numpy(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
@@ -627,7 +638,7 @@ def _basis_f_all(T, W, CH, Q, slot, B):
         _basis_dofs(ph, W, CH, B, False, out, out)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", **_NO_RC)
 def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
     same order per DOF, in every stepping path). T: (_T_ROWS, n) scratch (RK4); B: see
@@ -693,7 +704,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_S, j] += c6 * T[7, j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", **_NO_RC)
 def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """dmp step, stage-major (see :func:`_step_cp_all`)."""
     n = S.shape[1]
@@ -744,7 +755,7 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_RHO, j] += c6 * T[6, j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", **_NO_RC)
 def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
     """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the DOFs'
     sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so the values
@@ -776,34 +787,43 @@ def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
     _outputs_rows(kind, S, P, ya, coupled, sx, True)
 
 
-@njit(cache=True, error_model="numpy")
-def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
-    """Evaluate f, df at the current phase and the output rows, in place (after a reset).
-
-    kind and coupled stay run-time values here (one compiled copy: this runs once per reset,
-    not per step); the values are those of the specialised copies in :func:`step_numba`."""
-    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(S.shape[1] * (CH.shape[1] + 2)))
+#: Names of the kind codes, for the names of the compiled variants.
+KIND_NAMES = ("cp2001", "dmp")
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
-def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
-    """Advance the packed state S by dt in place and write the outputs (see module docstring).
+def _variant(py_func, name: str, **options):
+    """A compiled, cached variant of the closure ``py_func`` under its own name (numba keys
+    its cache files on the name; the closure's constants are in the cache key too)."""
+    py_func.__name__ = py_func.__qualname__ = name
+    return njit(cache=True, error_model="numpy", **options)(py_func)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method):
+    """Advance the packed state S by dt in place and write the outputs (see the module
+    docstring). Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf.
 
     Stage-major: each integrator stage is one loop over the DOFs, so the DOFs' dependency
     chains overlap. DOFs that share a phase (uncoupled) share one fill of the basis terms;
     otherwise the exponentials of all DOFs run in one vectorised loop (:func:`_basis_dofs`).
-    Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf.
 
-    The scratch (the RK4 rows and the basis scratch) is rows 4... of Q (:func:`new_cache` with
-    n_dof), not an allocation: so the step compiles without reference counting, which its
-    views and inlined helpers would otherwise pay per stage."""
+    The scratch (the RK4 rows and the basis scratch) is rows 4... of Q (:func:`new_cache`
+    with n_dof), not an allocation: so the step compiles without reference counting, which
+    its views and helpers would otherwise pay per stage.
+
+    kind and coupled are constants where this is inlined (:func:`step_kernel`'s variants, the
+    rollouts, the loop's tick kernels): numba drops the other kind's code before typing, and
+    the steppers compile for that coupling alone (as a run-time value it makes the DOF loops
+    several times slower). So a run compiles the steppers it uses and nothing else. They are
+    calls, not inlined: numba's inlining copies the callee's IR per call site (seconds for the
+    steppers), while a compiled call types each once (LLVM may still inline it)."""
     n = S.shape[1]
     if coupled:
         for j in range(n):
             if not math.isfinite(ya[j]):
                 return 1
-    # the scratch, in Q: the RK4 rows, and the basis scratch unless every stage will share one
-    # phase (uncoupled, and the phase rows equal across DOFs)
+    # the scratch, in Q: the RK4 rows, and the basis scratch unless every stage will share
+    # one phase (uncoupled, and the phase rows equal across DOFs)
     nt = _T_ROWS * n if method == RK4 else 0
     shared = (not coupled and n > 0 and _row_equal(S, R_RHO)
               and (kind != 0 or _row_equal(S, R_S)))
@@ -819,52 +839,102 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     # at every rate the shipped scenarios use)
     n_sub = _n_substeps(kind, P, dt, coupled)
     h = dt / n_sub
-    # coupled as a literal in each branch: the inlined loops are compiled for that case
-    # alone (as a run-time value it makes the DOF loops several times slower)
-    # (one inlined copy of each stepper and of _outputs_all per branch: the outputs after
-    # every sub-step give the next one its f at the current phase, and the last the result)
-    if coupled:
-        for _m in range(n_sub):
-            if kind == 0:
-                _step_cp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
-            else:
-                _step_dmp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
-            _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
-    else:
-        for _m in range(n_sub):
-            if kind == 0:
-                _step_cp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
-            else:
-                _step_dmp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
-            _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
+    # the outputs after every sub-step give the next one its f at the current phase, and
+    # the last the result
+    for _m in range(n_sub):
+        if kind == 0:
+            _step_cp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+        else:
+            _step_dmp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+        _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B)
     return 0
 
 
-@njit(cache=True, error_model="numpy")
-def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
-    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
+def _make_step(kind: int, coupled: int):
+    def step(S, W, CH, Q, P, dt, ya, method):
+        return _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method)
 
-    Steps with :func:`step_numba` itself (the same values as online steps, and no second
-    compiled stepper: a first run compiles one)."""
-    n = S.shape[1]
-    ya = np.zeros(n)
-    # A run-time 0, not the literal: numba compiles a literal argument as a version of its own,
-    # so ``0`` here would compile the big step a second time on a first run (~7 s).
-    free = n - n
-    outputs_numba(kind, S, W, CH, Q, P, ya, free)
-    for i in range(n_steps + 1):
-        if i > 0:
-            step_numba(kind, S, W, CH, Q, P, dt, ya, free, method)
-        for j in range(n):
-            Y[i, j] = S[R_OY, j]
-            YD[i, j] = S[R_OYD, j]
-            YDD[i, j] = S[R_OYDD, j]
-            if kind == 0:
-                R[i, j] = S[R_RHO, j]
-                SS[i, j] = S[R_S, j]
-            else:
-                R[i, j] = 1.0 - S[R_RHO, j]
-                SS[i, j] = S[R_RHO, j]
+    return _variant(step, f"step_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}",
+                    **_NO_RC)
+
+
+def _make_outputs(kind: int, coupled: int):
+    def outputs(S, W, CH, Q, P, ya):
+        # the basis scratch allocated here: this runs once per reset, not per step
+        _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(S.shape[1] * (CH.shape[1] + 2)))
+
+    return _variant(outputs, f"outputs_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}")
+
+
+_COUPLINGS = (0, 1)
+#: The compiled step of each (kind, coupled): ``step(S, W, CH, Q, P, dt, ya, method)``. Each
+#: compiles on its first call, for its kind and coupling alone (a first run waits for the
+#: variants it uses only).
+_STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COUPLINGS}
+#: The compiled outputs of each (kind, coupled): ``outputs(S, W, CH, Q, P, ya)``.
+_OUTPUTS = {(k, c): _make_outputs(k, c) for k in range(len(KIND_NAMES)) for c in _COUPLINGS}
+
+
+def _make_rollout(kind: int):
+    def rollout(S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
+        """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
+        Steps as the uncoupled online step does (:func:`_step_body`, the same values)."""
+        n = S.shape[1]
+        ya = np.zeros(n)
+        _outputs_all(kind, S, W, CH, Q, P, ya, 0, np.empty(n * (CH.shape[1] + 2)))
+        for i in range(n_steps + 1):
+            if i > 0:
+                _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method)
+            for j in range(n):
+                Y[i, j] = S[R_OY, j]
+                YD[i, j] = S[R_OYD, j]
+                YDD[i, j] = S[R_OYDD, j]
+                if kind == 0:
+                    R[i, j] = S[R_RHO, j]
+                    SS[i, j] = S[R_S, j]
+                else:
+                    R[i, j] = 1.0 - S[R_RHO, j]
+                    SS[i, j] = S[R_RHO, j]
+
+    return _variant(rollout, f"rollout_{KIND_NAMES[kind]}")
+
+
+#: The compiled uncoupled rollout of each kind (see :func:`rollout_numba`).
+_ROLLOUTS = tuple(_make_rollout(k) for k in range(len(KIND_NAMES)))
+
+
+def step_kernel(kind: int, coupled) -> Any:
+    """The compiled step of one kind (0 cp2001, 1 dmp) and coupling (see :func:`step_numba`)."""
+    return _STEPS[int(kind), 1 if coupled else 0]
+
+
+def outputs_kernel(kind: int, coupled) -> Any:
+    """The compiled outputs of one kind and coupling (see :func:`outputs_numba`)."""
+    return _OUTPUTS[int(kind), 1 if coupled else 0]
+
+
+def rollout_kernel(kind: int) -> Any:
+    """The compiled rollout of one kind (see :func:`rollout_numba`)."""
+    return _ROLLOUTS[int(kind)]
+
+
+def outputs_numba(kind, S, W, CH, Q, P, ya, coupled) -> None:
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset):
+    the compiled variant of ``kind`` and ``coupled`` (:func:`outputs_kernel`)."""
+    outputs_kernel(kind, coupled)(S, W, CH, Q, P, ya)
+
+
+def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method) -> int:
+    """Advance the packed state S by dt in place and write the outputs (see module docstring
+    and :func:`_step_body`): the compiled variant of ``kind`` and ``coupled``
+    (:func:`step_kernel`; callers that step often hold the variant itself)."""
+    return step_kernel(kind, coupled)(S, W, CH, Q, P, dt, ya, method)
+
+
+def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
+    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start (the
+    compiled variant of ``kind``, :func:`rollout_kernel`)."""
+    rollout_kernel(kind)(S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS)
 
 
 @njit(cache=True, error_model="numpy")

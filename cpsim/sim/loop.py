@@ -48,7 +48,7 @@ from cpsim.sim.tick_kernels import (
     RW_STRENGTH,
     tick_act,
     tick_sense,
-    tick_sense_plan,
+    tick_sense_plan_kernel,
 )
 
 if TYPE_CHECKING:
@@ -479,7 +479,7 @@ class Simulation:
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, act = tick_sense_plan, tick_sense, tick_act
+        sense_plan, sense, act = tick_sense_plan_kernel(kind, coupled), tick_sense, tick_act
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
@@ -501,11 +501,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None or bool(self._ticking)
-                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters, 0)  # the policy part only
+                code = sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
+                                  limit, counters, 0)  # the policy part only
             else:
-                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters, 1)
+                code = sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
+                                  limit, counters, 1)
             if code:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "

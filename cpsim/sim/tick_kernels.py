@@ -18,6 +18,7 @@ driven joint indices, then the actuated joint indices.
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from numba import njit
 
@@ -66,7 +67,7 @@ def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limi
     kd = k * nd
     of = idx[I_FED] + kd
     if k > 0:
-        if _pk.step_numba(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
+        if _pk._step_body(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
             return BAD_FED
     oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
     o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
@@ -107,18 +108,35 @@ def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
     return _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
 
 
-@njit(cache=True)
-def tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, qpos,
-                    qvel, limit, warnings, sense):
-    """Sensing (if ``sense``), policy and reference acceleration in one call; a return code
-    (OK, ...). With sense = 0 it is the policy part alone, after :func:`tick_sense` and the
-    Python hooks: one kernel for both, as every kernel that embeds the policy step compiles
-    it again (seconds on a first run)."""
-    if sense:
-        r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
-        if r:
-            return r
-    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
+def _make_tick_sense_plan(kind: int, coupled: int):
+    def tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel, limit,
+                        warnings, sense):
+        if sense:
+            r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
+            if r:
+                return r
+        return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
+
+    tick_sense_plan.__name__ = tick_sense_plan.__qualname__ = (
+        f"tick_sense_plan_{_pk.KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}")
+    # the step's error model (its divisions as numpy's), and no reference counting: the tick
+    # allocates nothing, and counting would cost every view of the inlined step
+    return njit(cache=True, error_model="numpy", **_pk._NO_RC)(tick_sense_plan)
+
+
+#: Sensing (if ``sense``), policy and reference acceleration in one call, for each (kind,
+#: coupled): ``tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
+#: limit, warnings, sense)``, a return code (OK, ...). With sense = 0 it is the policy part
+#: alone, after :func:`tick_sense` and the Python hooks: one kernel for both, as every kernel
+#: that embeds the policy step compiles it again (seconds on a first run). One variant per kind
+#: and coupling, each compiled on its first call: a run compiles the one it uses.
+_TICK_SENSE_PLAN = {(k, c): _make_tick_sense_plan(k, c)
+                    for k in range(len(_pk.KIND_NAMES)) for c in (0, 1)}
+
+
+def tick_sense_plan_kernel(kind: int, coupled) -> Any:
+    """The compiled sensing-and-policy tick of one policy kind and coupling (see above)."""
+    return _TICK_SENSE_PLAN[int(kind), 1 if coupled else 0]
 
 
 @njit(cache=True)
@@ -176,5 +194,5 @@ def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
         pass
 
 
-_tie_cache_to_sources((tick_sense, tick_sense_plan, tick_act),
+_tie_cache_to_sources((tick_sense, tick_act, *_TICK_SENSE_PLAN.values()),
                       (sys.modules[__name__], _pk, _ctl))
