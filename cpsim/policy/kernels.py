@@ -755,38 +755,6 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_RHO, j] += c6 * T[6, j]
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
-def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
-    """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the DOFs'
-    sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so the values
-    are the same); distinct phases go through :func:`_basis_dofs`."""
-    n = S.shape[1]
-    if n == 0:
-        return
-    r = R_S if kind == 0 else R_RHO
-    if not _row_equal(S, r):
-        _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
-        _outputs_rows(kind, S, P, ya, coupled, 0.0, False)
-        return
-    s = S[r, 0]
-    if Q[3, 0] != s:
-        _fill_slot(s, CH, Q, 3)
-    N = CH.shape[1]
-    i0, i1 = int(Q[3, 2 + 2 * N]), int(Q[3, 3 + 2 * N])
-    sx = Q[3, 1 + 2 * N]
-    for j in range(n):
-        S[R_F, j] = 0.0
-        S[R_DF, j] = 0.0
-    for i in range(i0, i1):
-        p = Q[3, 1 + i]
-        c = Q[3, 1 + N + i]
-        for j in range(n):
-            w = W[j, i]
-            S[R_F, j] += p * w
-            S[R_DF, j] += c * w
-    _outputs_rows(kind, S, P, ya, coupled, sx, True)
-
-
 #: Names of the kind codes, for the names of the compiled variants.
 KIND_NAMES = ("cp2001", "dmp")
 
@@ -796,6 +764,48 @@ def _variant(py_func, name: str, **options):
     its cache files on the name; the closure's constants are in the cache key too)."""
     py_func.__name__ = py_func.__qualname__ = name
     return njit(cache=True, error_model="numpy", **options)(py_func)
+
+
+def _make_outputs(kind: int):
+    def outputs(S, W, CH, Q, P, ya, coupled, B):
+        """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the
+        DOFs' sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so
+        the values are the same); distinct phases go through :func:`_basis_dofs`. B: the basis
+        scratch (see :func:`_basis_dofs`). One compiled copy per kind (a constant here), for
+        both couplings: this runs once per step, its DOF loop is not where the time goes."""
+        n = S.shape[1]
+        if n == 0:
+            return
+        r = R_S if kind == 0 else R_RHO
+        shared = _row_equal(S, r)
+        sx = 0.0
+        if not shared:
+            _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
+        else:
+            s = S[r, 0]
+            if Q[3, 0] != s:
+                _fill_slot(s, CH, Q, 3)
+            N = CH.shape[1]
+            i0, i1 = int(Q[3, 2 + 2 * N]), int(Q[3, 3 + 2 * N])
+            sx = Q[3, 1 + 2 * N]
+            for j in range(n):
+                S[R_F, j] = 0.0
+                S[R_DF, j] = 0.0
+            for i in range(i0, i1):
+                p = Q[3, 1 + i]
+                c = Q[3, 1 + N + i]
+                for j in range(n):
+                    w = W[j, i]
+                    S[R_F, j] += p * w
+                    S[R_DF, j] += c * w
+        _outputs_rows(kind, S, P, ya, coupled, sx, shared)
+
+    return _variant(outputs, f"outputs_{KIND_NAMES[kind]}", **_NO_RC)
+
+
+#: The compiled outputs of each kind code: ``outputs(S, W, CH, Q, P, ya, coupled, B)`` (coupled
+#: a run-time int; B the basis scratch, at least n_dof (n_basis + 2) floats).
+_outputs_cp2001, _outputs_dmp = _OUTPUTS = (_make_outputs(0), _make_outputs(1))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -844,9 +854,10 @@ def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     for _m in range(n_sub):
         if kind == 0:
             _step_cp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+            _outputs_cp2001(S, W, CH, Q, P, ya, n - n + coupled, B)  # a run-time coupled
         else:
             _step_dmp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
-        _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B)
+            _outputs_dmp(S, W, CH, Q, P, ya, n - n + coupled, B)
     return 0
 
 
@@ -858,30 +869,22 @@ def _make_step(kind: int, coupled: int):
                     **_NO_RC)
 
 
-def _make_outputs(kind: int, coupled: int):
-    def outputs(S, W, CH, Q, P, ya):
-        # the basis scratch allocated here: this runs once per reset, not per step
-        _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(S.shape[1] * (CH.shape[1] + 2)))
-
-    return _variant(outputs, f"outputs_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}")
-
-
 _COUPLINGS = (0, 1)
 #: The compiled step of each (kind, coupled): ``step(S, W, CH, Q, P, dt, ya, method)``. Each
 #: compiles on its first call, for its kind and coupling alone (a first run waits for the
 #: variants it uses only).
 _STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COUPLINGS}
-#: The compiled outputs of each (kind, coupled): ``outputs(S, W, CH, Q, P, ya)``.
-_OUTPUTS = {(k, c): _make_outputs(k, c) for k in range(len(KIND_NAMES)) for c in _COUPLINGS}
 
 
 def _make_rollout(kind: int):
+    outputs = _OUTPUTS[kind]
+
     def rollout(S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
         """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
         Steps as the uncoupled online step does (:func:`_step_body`, the same values)."""
         n = S.shape[1]
         ya = np.zeros(n)
-        _outputs_all(kind, S, W, CH, Q, P, ya, 0, np.empty(n * (CH.shape[1] + 2)))
+        outputs(S, W, CH, Q, P, ya, n - n, np.empty(n * (CH.shape[1] + 2)))  # run-time 0
         for i in range(n_steps + 1):
             if i > 0:
                 _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method)
@@ -908,20 +911,17 @@ def step_kernel(kind: int, coupled) -> Any:
     return _STEPS[int(kind), 1 if coupled else 0]
 
 
-def outputs_kernel(kind: int, coupled) -> Any:
-    """The compiled outputs of one kind and coupling (see :func:`outputs_numba`)."""
-    return _OUTPUTS[int(kind), 1 if coupled else 0]
-
-
 def rollout_kernel(kind: int) -> Any:
     """The compiled rollout of one kind (see :func:`rollout_numba`)."""
     return _ROLLOUTS[int(kind)]
 
 
 def outputs_numba(kind, S, W, CH, Q, P, ya, coupled) -> None:
-    """Evaluate f, df at the current phase and the output rows, in place (after a reset):
-    the compiled variant of ``kind`` and ``coupled`` (:func:`outputs_kernel`)."""
-    outputs_kernel(kind, coupled)(S, W, CH, Q, P, ya)
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset): the
+    compiled outputs of ``kind``, its basis scratch allocated here (once per reset, not per
+    step)."""
+    _OUTPUTS[int(kind)](S, W, CH, Q, P, ya, 1 if coupled else 0,
+                        np.empty(S.shape[1] * (CH.shape[1] + 2)))
 
 
 def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method) -> int:

@@ -59,49 +59,6 @@ def _sense(L, k, qpos, qvel, idx, nd, limit, warnings):
     return 0
 
 
-@njit(cache=True, inline="always")
-def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit):
-    """Step the policy from the fed row of L (k > 0), log plan, phase and goal, and write the
-    controller's desired vectors and reference acceleration into CB. BAD_FED when fed is not
-    finite, BAD_PLAN when the plan is not finite or its angle beyond ``limit``."""
-    kd = k * nd
-    of = idx[I_FED] + kd
-    if k > 0:
-        if _pk._step_body(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
-            return BAD_FED
-    oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
-    o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
-    bad = 0
-    for j in range(nd):
-        y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
-        if not (abs(y) < limit and abs(yd) < _INF and abs(ydd) < _INF):
-            bad = 1
-        L[oy + j] = y
-        L[oyd + j] = yd
-        L[oydd + j] = ydd
-        if kind == 0:
-            L[o_r + j] = S[_pk.R_RHO, j]
-            L[o_s + j] = S[_pk.R_S, j]
-        else:
-            x = S[_pk.R_RHO, j]
-            L[o_r + j] = 1.0 - x
-            L[o_s + j] = x
-        L[og + j] = RW[RW_GOAL, j]
-        i = idx[N_I + j]
-        CB[_ctl.R_Y, i] = y
-        CB[_ctl.R_YD, i] = yd
-        CB[_ctl.R_YDD, i] = ydd
-    if bad:  # the row is logged, so the log shows the bad plan
-        return BAD_PLAN
-    nj = CB.shape[1]
-    oq, oqd = idx[I_Q] + k * nj, idx[I_QD] + k * nj
-    for i in range(nj):
-        CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
-                           + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
-                           + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
-    return OK
-
-
 @njit(cache=True)
 def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
     """Sensing only (ticks with hooks in Python between sensing and the policy)."""
@@ -111,11 +68,51 @@ def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
 def _make_tick_sense_plan(kind: int, coupled: int):
     def tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel, limit,
                         warnings, sense):
+        # Sensing (if sense). Then step the policy from the fed row of L (k > 0), log plan,
+        # phase and goal, and write the controller's desired vectors and reference acceleration
+        # into CB. BAD_FED when fed is not finite, BAD_PLAN when the plan is not finite or its
+        # angle beyond ``limit``. (One body, not an inlined helper: numba's inlining copies the
+        # callee's IR, and this one holds the step's.)
         if sense:
             r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
             if r:
                 return r
-        return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
+        kd = k * nd
+        of = idx[I_FED] + kd
+        if k > 0:
+            if _pk._step_body(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
+                return BAD_FED
+        oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
+        o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
+        bad = 0
+        for j in range(nd):
+            y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
+            if not (abs(y) < limit and abs(yd) < _INF and abs(ydd) < _INF):
+                bad = 1
+            L[oy + j] = y
+            L[oyd + j] = yd
+            L[oydd + j] = ydd
+            if kind == 0:
+                L[o_r + j] = S[_pk.R_RHO, j]
+                L[o_s + j] = S[_pk.R_S, j]
+            else:
+                x = S[_pk.R_RHO, j]
+                L[o_r + j] = 1.0 - x
+                L[o_s + j] = x
+            L[og + j] = RW[RW_GOAL, j]
+            i = idx[N_I + j]
+            CB[_ctl.R_Y, i] = y
+            CB[_ctl.R_YD, i] = yd
+            CB[_ctl.R_YDD, i] = ydd
+        if bad:  # the row is logged, so the log shows the bad plan
+            return BAD_PLAN
+        nj = CB.shape[1]
+        oq, oqd = idx[I_Q] + k * nj, idx[I_QD] + k * nj
+        for i in range(nj):
+            CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
+                               + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
+                               + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
+        return OK
 
     tick_sense_plan.__name__ = tick_sense_plan.__qualname__ = (
         f"tick_sense_plan_{_pk.KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}")
