@@ -299,6 +299,9 @@ def new_cache(n_basis: int, n_dof: int = 0) -> np.ndarray:
 #: called per DOF and per RK stage. (``_nrt`` is one of numba's target options; if a numba
 #: drops it, the helpers simply count references again.)
 _NO_RC = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+#: Options of the helpers that only compiled code calls: no reference counting, and no
+#: wrappers for calls from Python or C (numba builds, optimises and caches two per function).
+_INNER = {**_NO_RC, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 #: Basis terms whose exponent exceeds the smallest one by more than this are skipped:
 #: exp(-40) ~ 4e-18 is below rounding of the normalised mixture, so the result is unchanged.
@@ -435,7 +438,7 @@ def basis_table(centers: np.ndarray, widths: np.ndarray) -> np.ndarray:
         [c, h, np.minimum.accumulate(h), np.minimum.accumulate(h[::-1])[::-1]]))
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", **_INNER)
 def _fill_slot(s, CH, Q, slot, with_df=True):
     """Normalised basis terms at s into Q[slot]: key s, phi_i, chi_i = dPsi_i / sum Psi and
     sum chi over the index range [i0, i1) of terms not skipped (stored in the slot too).
@@ -611,7 +614,7 @@ def _basis_dofs(ph, W, CH, B, with_df, F, DF):
 _T_K, _T_ACC, _T_PH, _T_F, _T_ROWS = 0, 4, 8, 9, 10
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", **_INNER)
 def _basis_f_all(T, W, CH, Q, slot, B):
     """f at phase T[_T_PH, j] for every DOF j into T[_T_F] (an RK4 stage slot, f only). A
     shared phase fills the slot once and leaves a plain dot product per DOF; distinct phases go
@@ -638,7 +641,7 @@ def _basis_f_all(T, W, CH, Q, slot, B):
         _basis_dofs(ph, W, CH, B, False, out, out)
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", **_INNER)
 def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
     same order per DOF, in every stepping path). T: (_T_ROWS, n) scratch (RK4); B: see
@@ -704,7 +707,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_S, j] += c6 * T[7, j]
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", **_INNER)
 def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """dmp step, stage-major (see :func:`_step_cp_all`)."""
     n = S.shape[1]

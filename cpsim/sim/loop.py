@@ -46,8 +46,8 @@ from cpsim.sim.tick_kernels import (
     RW_GEAR,
     RW_GOAL,
     RW_STRENGTH,
+    SENSE_ONLY,
     tick_act,
-    tick_sense,
     tick_sense_plan_kernel,
 )
 
@@ -479,7 +479,7 @@ class Simulation:
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, act = tick_sense_plan_kernel(kind, coupled), tick_sense, tick_act
+        sense_plan, act = tick_sense_plan_kernel(kind, coupled), tick_act
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
@@ -488,7 +488,8 @@ class Simulation:
         split = bool(addons) or self.sensor is not None or bool(self._ticking)
         for k in range(n):
             if split or k in hook_ticks:
-                code = sense(L, k, qpos, qvel, idx, nd, limit, counters)
+                code = sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
+                                  limit, counters, SENSE_ONLY)
                 if code:
                     diverged_at = k - 1 if code == MJ_WARNING else k
                     break

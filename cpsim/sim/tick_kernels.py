@@ -5,7 +5,8 @@ damping, clipping, actuator weakness, the actuator map) runs in three compiled c
 some thirty numpy calls. They do the same floating-point operations in the same order as the
 runner's reference path (``Simulation.use_kernels = False``), so both give bit-identical logs
 (tests/test_bench_loop.py). Only one kernel embeds the policy step (tick_sense_plan, with or
-without its sensing part): compiling the step into a kernel is most of a first run's wait.
+without its sensing part, or its sensing alone), compiled for the policy's kind and coupling
+alone: compiling the step into a kernel is most of a first run's wait.
 No ``nogil``: releasing and taking back the GIL costs more than these calls do.
 
 All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
@@ -33,6 +34,8 @@ _INF = float("inf")
 RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
 #: Return codes of the tick kernels: why a tick ended the run (see ``cpsim.sim.loop.CAUSES``).
 OK, BAD_STATE, BAD_FED, BAD_PLAN, BAD_TORQUE, MJ_WARNING = range(6)
+#: ``sense`` of :func:`tick_sense_plan_kernel`'s kernels: sense only, no policy step.
+SENSE_ONLY = 2
 
 
 @njit(cache=True, inline="always")
@@ -59,23 +62,17 @@ def _sense(L, k, qpos, qvel, idx, nd, limit, warnings):
     return 0
 
 
-@njit(cache=True)
-def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
-    """Sensing only (ticks with hooks in Python between sensing and the policy)."""
-    return _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
-
-
 def _make_tick_sense_plan(kind: int, coupled: int):
     def tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel, limit,
                         warnings, sense):
-        # Sensing (if sense). Then step the policy from the fed row of L (k > 0), log plan,
-        # phase and goal, and write the controller's desired vectors and reference acceleration
-        # into CB. BAD_FED when fed is not finite, BAD_PLAN when the plan is not finite or its
-        # angle beyond ``limit``. (One body, not an inlined helper: numba's inlining copies the
-        # callee's IR, and this one holds the step's.)
+        # Sensing (if sense; nothing more if sense is SENSE_ONLY). Then step the policy from
+        # the fed row of L (k > 0), log plan, phase and goal, and write the controller's desired
+        # vectors and reference acceleration into CB. BAD_FED when fed is not finite, BAD_PLAN
+        # when the plan is not finite or its angle beyond ``limit``. (One body, not inlined
+        # helpers: numba's inlining copies the callee's IR, and this one holds the step's.)
         if sense:
             r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
-            if r:
+            if r or sense == SENSE_ONLY:
                 return r
         kd = k * nd
         of = idx[I_FED] + kd
@@ -123,10 +120,11 @@ def _make_tick_sense_plan(kind: int, coupled: int):
 
 #: Sensing (if ``sense``), policy and reference acceleration in one call, for each (kind,
 #: coupled): ``tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
-#: limit, warnings, sense)``, a return code (OK, ...). With sense = 0 it is the policy part
-#: alone, after :func:`tick_sense` and the Python hooks: one kernel for both, as every kernel
-#: that embeds the policy step compiles it again (seconds on a first run). One variant per kind
-#: and coupling, each compiled on its first call: a run compiles the one it uses.
+#: limit, warnings, sense)``, a return code (OK, ...). A tick with Python hooks between sensing
+#: and the policy calls it twice: with sense = SENSE_ONLY, then with sense = 0 (the policy
+#: part alone). One kernel for all three, as every kernel compiled costs a first run a
+#: fraction of a second, and one that embeds the policy step seconds. One variant per kind and
+#: coupling, each compiled on its first call: a run compiles the one it uses.
 _TICK_SENSE_PLAN = {(k, c): _make_tick_sense_plan(k, c)
                     for k in range(len(_pk.KIND_NAMES)) for c in (0, 1)}
 
@@ -191,5 +189,5 @@ def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
         pass
 
 
-_tie_cache_to_sources((tick_sense, tick_act, *_TICK_SENSE_PLAN.values()),
+_tie_cache_to_sources((tick_act, *_TICK_SENSE_PLAN.values()),
                       (sys.modules[__name__], _pk, _ctl))
