@@ -882,12 +882,13 @@ _STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COU
 def _make_rollout(kind: int):
     outputs = _OUTPUTS[kind]
 
-    def rollout(S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
+    def rollout(S, W, CH, Q, P, dt, n_steps, method, ya, B, Y, YD, YDD, R, SS):
         """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
-        Steps as the uncoupled online step does (:func:`_step_body`, the same values)."""
+        Steps as the uncoupled online step does (:func:`_step_body`, the same values). ya: the
+        (n_dof,) actual position (never read, uncoupled); B: the outputs' basis scratch.
+        Allocates nothing, so it compiles without reference counting (see _NO_RC)."""
         n = S.shape[1]
-        ya = np.zeros(n)
-        outputs(S, W, CH, Q, P, ya, n - n, np.empty(n * (CH.shape[1] + 2)))  # run-time 0
+        outputs(S, W, CH, Q, P, ya, n - n, B)  # a run-time coupled (outputs has one copy)
         for i in range(n_steps + 1):
             if i > 0:
                 _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method)
@@ -902,7 +903,7 @@ def _make_rollout(kind: int):
                     R[i, j] = 1.0 - S[R_RHO, j]
                     SS[i, j] = S[R_RHO, j]
 
-    return _variant(rollout, f"rollout_{KIND_NAMES[kind]}")
+    return _variant(rollout, f"rollout_{KIND_NAMES[kind]}", **_NO_RC)
 
 
 #: The compiled uncoupled rollout of each kind (see :func:`rollout_numba`).
@@ -937,7 +938,9 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method) -> int:
 def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
     """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start (the
     compiled variant of ``kind``, :func:`rollout_kernel`)."""
-    rollout_kernel(kind)(S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS)
+    n = S.shape[1]
+    rollout_kernel(kind)(S, W, CH, Q, P, dt, n_steps, method, np.zeros(n),
+                         np.empty(n * (CH.shape[1] + 2)), Y, YD, YDD, R, SS)
 
 
 @njit(cache=True, error_model="numpy")
