@@ -87,8 +87,10 @@ def test_fused_kernels_stop_at_the_same_tick_on_divergence(name, over, cause):
     assert fast.log["t"][-1] == pytest.approx(fast.meta["diverged_at_s"])
 
 
-def test_dmp_policy_runs_on_the_fused_path_too():
-    sc = load_scenario("hold", {"run.duration_s": 1.6, "policy.kind": "dmp"})
+@pytest.mark.parametrize("coupling", [True, False])  # the tick kernel of each dmp variant
+def test_dmp_policy_runs_on_the_fused_path_too(coupling):
+    sc = load_scenario("hold", {"run.duration_s": 1.6, "policy.kind": "dmp",
+                                "coupling.enabled": coupling})
     (fast, _), (ref, _) = _both(sc)
     _assert_same_log(fast, ref)
 

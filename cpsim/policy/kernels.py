@@ -764,7 +764,12 @@ KIND_NAMES = ("cp2001", "dmp")
 
 def _variant(py_func, name: str, **options):
     """A compiled, cached variant of the closure ``py_func`` under its own name (numba keys
-    its cache files on the name; the closure's constants are in the cache key too)."""
+    its cache files on the name, and a closure's cache entries on the pickles of its
+    variables). The variables must be ints: numba compiles them as constants, and their
+    pickles are the same in every process (a dispatcher's is not: its cache would never hit)."""
+    cells = py_func.__closure__ or ()
+    if not all(type(c.cell_contents) is int for c in cells):
+        raise TypeError(f"{name}: a compiled variant may close over ints only")
     py_func.__name__ = py_func.__qualname__ = name
     return njit(cache=True, error_model="numpy", **options)(py_func)
 
@@ -880,15 +885,19 @@ _STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COU
 
 
 def _make_rollout(kind: int):
-    outputs = _OUTPUTS[kind]
-
     def rollout(S, W, CH, Q, P, dt, n_steps, method, ya, B, Y, YD, YDD, R, SS):
         """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
         Steps as the uncoupled online step does (:func:`_step_body`, the same values). ya: the
         (n_dof,) actual position (never read, uncoupled); B: the outputs' basis scratch.
         Allocates nothing, so it compiles without reference counting (see _NO_RC)."""
         n = S.shape[1]
-        outputs(S, W, CH, Q, P, ya, n - n, B)  # a run-time coupled (outputs has one copy)
+        # a run-time coupled (outputs has one copy). The outputs by their global names, not as
+        # closure variables: numba keys a closure's cache on its variables' pickles, and a
+        # dispatcher's pickle changes from process to process (the cache would never hit).
+        if kind == 0:
+            _outputs_cp2001(S, W, CH, Q, P, ya, n - n, B)
+        else:
+            _outputs_dmp(S, W, CH, Q, P, ya, n - n, B)
         for i in range(n_steps + 1):
             if i > 0:
                 _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method)

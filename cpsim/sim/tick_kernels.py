@@ -111,11 +111,10 @@ def _make_tick_sense_plan(kind: int, coupled: int):
                                + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
         return OK
 
-    tick_sense_plan.__name__ = tick_sense_plan.__qualname__ = (
-        f"tick_sense_plan_{_pk.KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}")
     # the step's error model (its divisions as numpy's), and no reference counting: the tick
     # allocates nothing, and counting would cost every view of the inlined step
-    return njit(cache=True, error_model="numpy", **_pk._NO_RC)(tick_sense_plan)
+    name = f"tick_sense_plan_{_pk.KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}"
+    return _pk._variant(tick_sense_plan, name, **_pk._NO_RC)
 
 
 #: Sensing (if ``sense``), policy and reference acceleration in one call, for each (kind,

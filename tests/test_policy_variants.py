@@ -1,0 +1,108 @@
+"""The compiled variants of the policy step: one per (kind, coupled), picked in Python.
+
+Each variant compiles one kind and one coupling alone (a first run compiles only those it
+uses), so a variant picked for the wrong kind or coupling, or one whose constants leak into
+another, would still run: these check each against the pure-numpy twin, which takes kind and
+coupled as plain arguments, on the paths a step has (shared and distinct phases, sub-steps, the
+avoid term, both integrators).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from cpsim import controller
+from cpsim.policy import fit
+from cpsim.policy import kernels as K
+from cpsim.policy.demo import bench_demo
+from cpsim.sim import tick_kernels
+
+
+def _close(a, b, what):
+    scale = max(1.0, float(np.abs(b).max()))
+    assert np.abs(a - b).max() <= 1e-12 * scale, what
+
+
+@pytest.mark.parametrize("kind", ["cp2001", "dmp"])
+@pytest.mark.parametrize("coupled", [0, 1])
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_each_step_variant_is_its_kind_and_coupling(kind, coupled, integrator):
+    pol = fit(*bench_demo(5), kind=kind, integrator=integrator)
+    code, S, W, CH, Q, P = pol._args
+    fn = K.step_kernel(code, coupled)
+    assert fn is K._STEPS[code, coupled]
+    assert fn.py_func.__name__ == f"step_{kind}_{'coupled' if coupled else 'free'}"
+    Sn, Qn = S.copy(), K.new_cache(pol.n_basis, pol.n_dof)
+    rng = np.random.default_rng(3)
+    for k in range(120):
+        # the actual position off the plan (distinct phases once coupled), an avoid term on one
+        # DOF for a while, and a coarse dt now and then (sub-steps)
+        ya = S[K.R_OY] + 0.03 * rng.standard_normal(pol.n_dof)
+        u = 0.2 if 30 <= k < 60 else 0.0
+        S[K.R_U, 1] = Sn[K.R_U, 1] = u
+        dt = 0.06 if k % 25 == 3 else 1e-3
+        assert fn(S, W, CH, Q, P, dt, ya, pol._m) == 0
+        K.step_numpy(code, Sn, W, CH, Qn, P, dt, ya, coupled, pol._m)
+        for r in (K.R_V, K.R_Y, K.R_RHO, K.R_S, K.R_OY, K.R_OYD, K.R_OYDD):
+            _close(S[r], Sn[r], (k, r))
+    # the coupling moved the phases apart, or not at all when free
+    assert (np.ptp(S[K.R_RHO]) > 0) == bool(coupled)
+
+
+@pytest.mark.parametrize("kind", ["cp2001", "dmp"])
+def test_the_rollout_variant_is_its_kind(kind):
+    pol = fit(*bench_demo(3), kind=kind)
+    ref = fit(*bench_demo(3), kind=kind, backend="numpy")
+    ref.weights = pol.weights
+    a, b = pol.rollout(dt=0.02), ref.rollout(dt=0.02)
+    for name in ("y", "yd", "ydd", "r", "s"):
+        _close(getattr(a, name), getattr(b, name), name)
+
+
+def test_every_tick_variant_is_tied_to_the_sources_it_compiles_in():
+    # an edit of the policy kernels or the controller's rows must make every cached tick
+    # kernel stale, not only one of them (numba keys a cache on the function's own file)
+    stamp = tuple((os.stat(m.__file__).st_mtime, os.stat(m.__file__).st_size)
+                  for m in (tick_kernels, K, controller))
+    variants = list(tick_kernels._TICK_SENSE_PLAN.values())
+    assert len(variants) == 4 and len({v.py_func.__name__ for v in variants}) == 4
+    for disp in [*variants, tick_kernels.tick_act]:
+        assert disp._cache._cache_file._source_stamp == stamp, disp.py_func.__name__
+
+
+_COMPILES_SNIPPET = """
+import json
+from numba.core import event
+names = []
+class Names(event.Listener):
+    def on_start(self, ev):
+        names.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Names())
+from cpsim.policy import fit
+from cpsim.policy.demo import bench_demo
+pol = fit(*bench_demo(3), kind="dmp")
+pol.rollout(duration=0.05)
+pol.step(1e-3)
+pol.step(1e-3, pol.start)
+print(json.dumps(names))
+"""
+
+
+def test_a_warm_cache_compiles_no_variant_again(tmp_path):
+    # each variant is a closure, whose cache entry numba keys on its variables' pickles: one
+    # over a value whose pickle changes per process (a dispatcher) would compile every run
+    import json
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    runs = [json.loads(subprocess.run([sys.executable, "-c", _COMPILES_SNIPPET], env=env,
+                                      check=True, capture_output=True, text=True,
+                                      timeout=600).stdout.splitlines()[-1]) for _ in range(2)]
+    assert {"rollout_dmp", "step_dmp_free", "step_dmp_coupled", "outputs_dmp"} <= set(runs[0])
+    assert not [n for n in runs[1] if not n.startswith(("ol_", "impl"))], runs[1]
