@@ -46,7 +46,8 @@ from typing import Any
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import njit, typeof, types
+from numba.core import cgutils
 from numba.core.cpu import CPUTargetOptions
 from numba.extending import intrinsic
 
@@ -811,13 +812,74 @@ def _make_outputs(kind: int):
     return _variant(outputs, f"outputs_{KIND_NAMES[kind]}", **_NO_RC)
 
 
+#: The stepper of each kind code.
+STEPPERS = (_step_cp_all, _step_dmp_all)
 #: The compiled outputs of each kind code: ``outputs(S, W, CH, Q, P, ya, coupled, B)`` (coupled
 #: a run-time int; B the basis scratch, at least n_dof (n_basis + 2) floats).
 _outputs_cp2001, _outputs_dmp = _OUTPUTS = (_make_outputs(0), _make_outputs(1))
 
 
+@intrinsic
+def _call_at(typingctx, addr, args):
+    """Call the numba-compiled function (returning None) at address ``addr`` with the tuple
+    ``args``, as numba calls a compiled callee, its errors passed on. The callee is not linked
+    into the caller: numba re-optimises and re-emits every linked callee in every caller, which
+    made the step's code most of a first run's compile, once in each kernel that embeds it.
+    The address must be of the callee compiled for exactly these argument types
+    (:func:`step_addresses`)."""
+    if not isinstance(addr, types.Integer) or not isinstance(args, types.BaseTuple):
+        return None
+
+    def codegen(context, builder, signature, llargs):
+        argtys = list(args.types)
+        vals = cgutils.unpack_tuple(builder, llargs[1], len(argtys))
+        fnty = context.call_conv.get_function_type(types.none, argtys)
+        fn = builder.inttoptr(llargs[0], fnty.as_pointer())
+        status, _ = context.call_conv.call_function(builder, fn, types.none, argtys, vals)
+        with cgutils.if_unlikely(builder, status.is_error):
+            context.call_conv.return_status_propagate(builder, status)
+        return context.get_dummy_value()
+
+    return types.none(addr, args), codegen
+
+
+_ADDRESSES: dict = {}
+
+
+def _address(disp, sig: tuple) -> int:
+    """Address of ``disp`` compiled for ``sig`` (compiled, or loaded from the cache, once)."""
+    key = (disp, sig)
+    if key not in _ADDRESSES:
+        disp.compile(sig)
+        cres = disp.overloads[sig]
+        _ADDRESSES[key] = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+    return _ADDRESSES[key]
+
+
+def step_addresses(kind: int, coupled, S, W, CH, Q, P, ya) -> tuple[int, int]:
+    """(stepper, outputs): the addresses of the compiled stepper of ``kind`` and ``coupled``
+    and of the outputs of ``kind``, for the argument types :func:`_step_body` calls them with
+    when its arrays are S, W, CH, Q, P (the policy's) and an actual position of ya's type (an
+    array, or its numba type). The scratch views of Q it makes are C-contiguous like Q."""
+    arrays = (S, W, CH, Q, P)
+    for a in arrays:
+        if not (a.dtype == np.float64 and a.flags.c_contiguous):
+            raise ValueError("step_addresses: the policy arrays must be C-contiguous float64")
+    ts = tuple(typeof(a) for a in arrays)
+    t_ya = ya if isinstance(ya, types.Array) else typeof(ya)
+    if not (t_ya.ndim == 1 and t_ya.layout == "C" and t_ya.dtype == types.float64):
+        raise ValueError("step_addresses: ya must be a C-contiguous float64 vector")
+    T = ts[3].copy(ndim=2, layout="C")  # Q's views: its RK4 rows and its basis scratch
+    B = ts[3].copy(ndim=1, layout="C")
+    c = 1 if coupled else 0
+    kind = int(kind)
+    fs = _address(STEPPERS[kind], (*ts, types.float64, t_ya, types.literal(c), types.int64, T, B))
+    fo = _address(_OUTPUTS[kind], (*ts, t_ya, types.int64, B))
+    return fs, fo
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method):
+def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, via, fs, fo):
     """Advance the packed state S by dt in place and write the outputs (see the module
     docstring). Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf.
 
@@ -860,9 +922,12 @@ def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     # the outputs after every sub-step give the next one its f at the current phase, and
     # the last the result
     for _m in range(n_sub):
-        if kind == 0:
+        if via:  # the stepper and the outputs at their addresses fs, fo (see _call_at)
+            _call_at(fs, (S, W, CH, Q, P, h, ya, coupled, method, T, B))
+            _call_at(fo, (S, W, CH, Q, P, ya, n - n + coupled, B))  # a run-time coupled
+        elif kind == 0:
             _step_cp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
-            _outputs_cp2001(S, W, CH, Q, P, ya, n - n + coupled, B)  # a run-time coupled
+            _outputs_cp2001(S, W, CH, Q, P, ya, n - n + coupled, B)
         else:
             _step_dmp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
             _outputs_dmp(S, W, CH, Q, P, ya, n - n + coupled, B)
@@ -871,7 +936,7 @@ def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method):
 
 def _make_step(kind: int, coupled: int):
     def step(S, W, CH, Q, P, dt, ya, method):
-        return _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method)
+        return _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, 0, 0, 0)
 
     return _variant(step, f"step_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}",
                     **_NO_RC)
@@ -885,22 +950,17 @@ _STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COU
 
 
 def _make_rollout(kind: int):
-    def rollout(S, W, CH, Q, P, dt, n_steps, method, ya, B, Y, YD, YDD, R, SS):
+    def rollout(S, W, CH, Q, P, dt, n_steps, method, ya, B, fs, fo, Y, YD, YDD, R, SS):
         """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
         Steps as the uncoupled online step does (:func:`_step_body`, the same values). ya: the
-        (n_dof,) actual position (never read, uncoupled); B: the outputs' basis scratch.
+        (n_dof,) actual position (never read, uncoupled); B: the outputs' basis scratch; fs, fo:
+        :func:`step_addresses` (the stepper and outputs are called there, not linked in).
         Allocates nothing, so it compiles without reference counting (see _NO_RC)."""
         n = S.shape[1]
-        # a run-time coupled (outputs has one copy). The outputs by their global names, not as
-        # closure variables: numba keys a closure's cache on its variables' pickles, and a
-        # dispatcher's pickle changes from process to process (the cache would never hit).
-        if kind == 0:
-            _outputs_cp2001(S, W, CH, Q, P, ya, n - n, B)
-        else:
-            _outputs_dmp(S, W, CH, Q, P, ya, n - n, B)
+        _call_at(fo, (S, W, CH, Q, P, ya, n - n, B))  # a run-time coupled: outputs has one copy
         for i in range(n_steps + 1):
             if i > 0:
-                _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method)
+                _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method, 1, fs, fo)
             for j in range(n):
                 Y[i, j] = S[R_OY, j]
                 YD[i, j] = S[R_OYD, j]
@@ -948,8 +1008,10 @@ def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) 
     """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start (the
     compiled variant of ``kind``, :func:`rollout_kernel`)."""
     n = S.shape[1]
-    rollout_kernel(kind)(S, W, CH, Q, P, dt, n_steps, method, np.zeros(n),
-                         np.empty(n * (CH.shape[1] + 2)), Y, YD, YDD, R, SS)
+    ya = np.zeros(n)
+    fs, fo = step_addresses(kind, 0, S, W, CH, Q, P, ya)
+    rollout_kernel(kind)(S, W, CH, Q, P, dt, n_steps, method, ya,
+                         np.empty(n * (CH.shape[1] + 2)), fs, fo, Y, YD, YDD, R, SS)
 
 
 @njit(cache=True, error_model="numpy")

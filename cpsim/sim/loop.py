@@ -28,6 +28,7 @@ from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import FitWarning, InputError
 from cpsim.kinds import Kind, SensorFault, make
+from cpsim.policy.kernels import step_addresses
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
 from cpsim.robots import load_spec
@@ -480,6 +481,7 @@ class Simulation:
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
         sense_plan, act = tick_sense_plan_kernel(kind, coupled), tick_act
+        fs, fo = step_addresses(kind, coupled, S, W, CH, Q, P, L[:0])
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
@@ -488,8 +490,8 @@ class Simulation:
         split = bool(addons) or self.sensor is not None or bool(self._ticking)
         for k in range(n):
             if split or k in hook_ticks:
-                code = sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
-                                  limit, counters, SENSE_ONLY)
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, SENSE_ONLY)
                 if code:
                     diverged_at = k - 1 if code == MJ_WARNING else k
                     break
@@ -502,11 +504,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None or bool(self._ticking)
-                code = sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
-                                  limit, counters, 0)  # the policy part only
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, 0)  # the policy part only
             else:
-                code = sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
-                                  limit, counters, 1)
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, 1)
             if code:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "

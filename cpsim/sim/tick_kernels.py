@@ -63,8 +63,8 @@ def _sense(L, k, qpos, qvel, idx, nd, limit, warnings):
 
 
 def _make_tick_sense_plan(kind: int, coupled: int):
-    def tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel, limit,
-                        warnings, sense):
+    def tick_sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
+                        limit, warnings, sense):
         # Sensing (if sense; nothing more if sense is SENSE_ONLY). Then step the policy from
         # the fed row of L (k > 0), log plan, phase and goal, and write the controller's desired
         # vectors and reference acceleration into CB. BAD_FED when fed is not finite, BAD_PLAN
@@ -77,7 +77,8 @@ def _make_tick_sense_plan(kind: int, coupled: int):
         kd = k * nd
         of = idx[I_FED] + kd
         if k > 0:
-            if _pk._step_body(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
+            if _pk._step_body(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method, 1, fs,
+                              fo):
                 return BAD_FED
         oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
         o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
@@ -118,8 +119,10 @@ def _make_tick_sense_plan(kind: int, coupled: int):
 
 
 #: Sensing (if ``sense``), policy and reference acceleration in one call, for each (kind,
-#: coupled): ``tick_sense_plan(S, W, CH, Q, P, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
-#: limit, warnings, sense)``, a return code (OK, ...). A tick with Python hooks between sensing
+#: coupled): ``tick_sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW, qpos,
+#: qvel, limit, warnings, sense)``, a return code (OK, ...). fs, fo: the addresses of the step's
+#: compiled parts (``cpsim.policy.kernels.step_addresses``), called there rather than compiled
+#: into each kernel again. A tick with Python hooks between sensing
 #: and the policy calls it twice: with sense = SENSE_ONLY, then with sense = 0 (the policy
 #: part alone). One kernel for all three, as every kernel compiled costs a first run a
 #: fraction of a second, and one that embeds the policy step seconds. One variant per kind and
