@@ -825,8 +825,9 @@ def _call_at(typingctx, addr, args):
     ``args``, as numba calls a compiled callee, its errors passed on. The callee is not linked
     into the caller: numba re-optimises and re-emits every linked callee in every caller, which
     made the step's code most of a first run's compile, once in each kernel that embeds it.
-    The address must be of the callee compiled for exactly these argument types
-    (:func:`step_addresses`)."""
+    The address must be of the callee compiled for these argument types
+    (:func:`step_addresses`): nothing checks it here. (Array flags and literal ints do not
+    change how numba passes an argument, only an array's ndim and dtype do.)"""
     if not isinstance(addr, types.Integer) or not isinstance(args, types.BaseTuple):
         return None
 
@@ -891,12 +892,15 @@ def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, via, fs, fo):
     with n_dof), not an allocation: so the step compiles without reference counting, which
     its views and helpers would otherwise pay per stage.
 
-    kind and coupled are constants where this is inlined (:func:`step_kernel`'s variants, the
-    rollouts, the loop's tick kernels): numba drops the other kind's code before typing, and
-    the steppers compile for that coupling alone (as a run-time value it makes the DOF loops
-    several times slower). So a run compiles the steppers it uses and nothing else. They are
-    calls, not inlined: numba's inlining copies the callee's IR per call site (seconds for the
-    steppers), while a compiled call types each once (LLVM may still inline it)."""
+    kind, coupled and via are constants where this is inlined (:func:`step_kernel`'s variants,
+    the rollouts, the loop's tick kernels): numba drops the other kind's code before typing,
+    and the steppers compile for that coupling alone (as a run-time value it makes the DOF
+    loops several times slower). So a run compiles the steppers it uses and nothing else.
+    The stepper and the outputs are calls, not inlined: numba's inlining copies the callee's
+    IR per call site (seconds for the steppers). With via = 1 they are called at the addresses
+    fs, fo (:func:`step_addresses`) rather than linked in, so that the kernels that hold this
+    (the rollout, the tick) do not optimise and emit their code again; LLVM did not inline
+    them into the kernels anyway, so the step runs the same code either way."""
     n = S.shape[1]
     if coupled:
         for j in range(n):

@@ -1,12 +1,13 @@
 """The closed loop's per-tick glue, compiled: used by ``cpsim.sim.loop.Simulation``.
 
 The per-tick glue of the loop (log rows, divergence check, policy step, reference acceleration,
-damping, clipping, actuator weakness, the actuator map) runs in three compiled calls instead of
-some thirty numpy calls. They do the same floating-point operations in the same order as the
-runner's reference path (``Simulation.use_kernels = False``), so both give bit-identical logs
-(tests/test_bench_loop.py). Only one kernel embeds the policy step (tick_sense_plan, with or
-without its sensing part, or its sensing alone), compiled for the policy's kind and coupling
-alone: compiling the step into a kernel is most of a first run's wait.
+damping, clipping, actuator weakness, the actuator map) runs in two compiled calls per tick
+(three on a tick with Python hooks) instead of some thirty numpy calls. They do the same
+floating-point operations in the same order as the runner's reference path
+(``Simulation.use_kernels = False``), so both give bit-identical logs (tests/test_bench_loop.py).
+Only one kernel holds the policy step (tick_sense_plan, with or without its sensing part, or its
+sensing alone), compiled for the policy's kind and coupling alone, and it calls the step's
+compiled stepper and outputs at their addresses rather than compiling them in again.
 No ``nogil``: releasing and taking back the GIL costs more than these calls do.
 
 All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
