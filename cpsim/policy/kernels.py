@@ -42,10 +42,12 @@ so a coarse control rate still integrates the same plan.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import njit, typeof, types
+from numba.core import cgutils
 from numba.core.cpu import CPUTargetOptions
 from numba.extending import intrinsic
 
@@ -203,6 +205,16 @@ def _substep_numpy(kind, S, W, CH, P, dt, ya, coupled, method) -> None:
         S[R_V], S[R_Y], S[R_RHO] = new
 
 
+def step_numpy_kernel(kind: int, coupled: int) -> Any:
+    """:func:`step_numpy` for one kind and coupling, with the signature of
+    :func:`step_kernel`'s variants: ``step(S, W, CH, Q, P, dt, ya, method)``."""
+
+    def step(S, W, CH, Q, P, dt, ya, method):
+        return step_numpy(kind, S, W, CH, Q, P, dt, ya, coupled, method)
+
+    return step
+
+
 def rollout_numpy(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
     """Pure-numpy twin of :func:`rollout_numba`: fill (n_steps + 1, n_dof) outputs, uncoupled."""
     ya = np.zeros(S.shape[1])
@@ -288,6 +300,9 @@ def new_cache(n_basis: int, n_dof: int = 0) -> np.ndarray:
 #: called per DOF and per RK stage. (``_nrt`` is one of numba's target options; if a numba
 #: drops it, the helpers simply count references again.)
 _NO_RC = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+#: Options of the helpers that only compiled code calls: no reference counting, and no
+#: wrappers for calls from Python or C (numba builds, optimises and caches two per function).
+_INNER = {**_NO_RC, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 #: Basis terms whose exponent exceeds the smallest one by more than this are skipped:
 #: exp(-40) ~ 4e-18 is below rounding of the normalised mixture, so the result is unchanged.
@@ -424,7 +439,7 @@ def basis_table(centers: np.ndarray, widths: np.ndarray) -> np.ndarray:
         [c, h, np.minimum.accumulate(h), np.minimum.accumulate(h[::-1])[::-1]]))
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", **_INNER)
 def _fill_slot(s, CH, Q, slot, with_df=True):
     """Normalised basis terms at s into Q[slot]: key s, phi_i, chi_i = dPsi_i / sum Psi and
     sum chi over the index range [i0, i1) of terms not skipped (stored in the slot too).
@@ -600,7 +615,7 @@ def _basis_dofs(ph, W, CH, B, with_df, F, DF):
 _T_K, _T_ACC, _T_PH, _T_F, _T_ROWS = 0, 4, 8, 9, 10
 
 
-@njit(cache=True, error_model="numpy", **_NO_RC)
+@njit(cache=True, error_model="numpy", **_INNER)
 def _basis_f_all(T, W, CH, Q, slot, B):
     """f at phase T[_T_PH, j] for every DOF j into T[_T_F] (an RK4 stage slot, f only). A
     shared phase fills the slot once and leaves a plain dot product per DOF; distinct phases go
@@ -627,7 +642,7 @@ def _basis_f_all(T, W, CH, Q, slot, B):
         _basis_dofs(ph, W, CH, B, False, out, out)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", **_INNER)
 def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """cp2001 step, stage-major: each stage is one loop over the DOFs (same arithmetic, in the
     same order per DOF, in every stepping path). T: (_T_ROWS, n) scratch (RK4); B: see
@@ -693,7 +708,7 @@ def _step_cp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_S, j] += c6 * T[7, j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", **_INNER)
 def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
     """dmp step, stage-major (see :func:`_step_cp_all`)."""
     n = S.shape[1]
@@ -744,66 +759,155 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_RHO, j] += c6 * T[6, j]
 
 
+#: Names of the kind codes, for the names of the compiled variants.
+KIND_NAMES = ("cp2001", "dmp")
+
+
+def _variant(py_func, name: str, **options):
+    """A compiled, cached variant of the closure ``py_func`` under its own name (numba keys
+    its cache files on the name, and a closure's cache entries on the pickles of its
+    variables). The variables must be ints: numba compiles them as constants, and their
+    pickles are the same in every process (a dispatcher's is not: its cache would never hit)."""
+    cells = py_func.__closure__ or ()
+    if not all(type(c.cell_contents) is int for c in cells):
+        raise TypeError(f"{name}: a compiled variant may close over ints only")
+    py_func.__name__ = py_func.__qualname__ = name
+    return njit(cache=True, error_model="numpy", **options)(py_func)
+
+
+def _make_outputs(kind: int):
+    def outputs(S, W, CH, Q, P, ya, coupled, B):
+        """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the
+        DOFs' sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so
+        the values are the same); distinct phases go through :func:`_basis_dofs`. B: the basis
+        scratch (see :func:`_basis_dofs`). One compiled copy per kind (a constant here), for
+        both couplings: this runs once per step, its DOF loop is not where the time goes."""
+        n = S.shape[1]
+        if n == 0:
+            return
+        r = R_S if kind == 0 else R_RHO
+        shared = _row_equal(S, r)
+        sx = 0.0
+        if not shared:
+            _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
+        else:
+            s = S[r, 0]
+            if Q[3, 0] != s:
+                _fill_slot(s, CH, Q, 3)
+            N = CH.shape[1]
+            i0, i1 = int(Q[3, 2 + 2 * N]), int(Q[3, 3 + 2 * N])
+            sx = Q[3, 1 + 2 * N]
+            for j in range(n):
+                S[R_F, j] = 0.0
+                S[R_DF, j] = 0.0
+            for i in range(i0, i1):
+                p = Q[3, 1 + i]
+                c = Q[3, 1 + N + i]
+                for j in range(n):
+                    w = W[j, i]
+                    S[R_F, j] += p * w
+                    S[R_DF, j] += c * w
+        _outputs_rows(kind, S, P, ya, coupled, sx, shared)
+
+    return _variant(outputs, f"outputs_{KIND_NAMES[kind]}", **_NO_RC)
+
+
+#: The stepper of each kind code.
+STEPPERS = (_step_cp_all, _step_dmp_all)
+#: The compiled outputs of each kind code: ``outputs(S, W, CH, Q, P, ya, coupled, B)`` (coupled
+#: a run-time int; B the basis scratch, at least n_dof (n_basis + 2) floats).
+_outputs_cp2001, _outputs_dmp = _OUTPUTS = (_make_outputs(0), _make_outputs(1))
+
+
+@intrinsic
+def _call_at(typingctx, addr, args):
+    """Call the numba-compiled function (returning None) at address ``addr`` with the tuple
+    ``args``, as numba calls a compiled callee, its errors passed on. The callee is not linked
+    into the caller: numba re-optimises and re-emits every linked callee in every caller, which
+    made the step's code most of a first run's compile, once in each kernel that embeds it.
+    The address must be of the callee compiled for these argument types
+    (:func:`step_addresses`): nothing checks it here. (Array flags and literal ints do not
+    change how numba passes an argument, only an array's ndim and dtype do.)"""
+    if not isinstance(addr, types.Integer) or not isinstance(args, types.BaseTuple):
+        return None
+
+    def codegen(context, builder, signature, llargs):
+        argtys = list(args.types)
+        vals = cgutils.unpack_tuple(builder, llargs[1], len(argtys))
+        fnty = context.call_conv.get_function_type(types.none, argtys)
+        fn = builder.inttoptr(llargs[0], fnty.as_pointer())
+        status, _ = context.call_conv.call_function(builder, fn, types.none, argtys, vals)
+        with cgutils.if_unlikely(builder, status.is_error):
+            context.call_conv.return_status_propagate(builder, status)
+        return context.get_dummy_value()
+
+    return types.none(addr, args), codegen
+
+
+_ADDRESSES: dict = {}
+
+
+def _address(disp, sig: tuple) -> int:
+    """Address of ``disp`` compiled for ``sig`` (compiled, or loaded from the cache, once)."""
+    key = (disp, sig)
+    if key not in _ADDRESSES:
+        disp.compile(sig)
+        cres = disp.overloads[sig]
+        _ADDRESSES[key] = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+    return _ADDRESSES[key]
+
+
+def step_addresses(kind: int, coupled, S, W, CH, Q, P, ya) -> tuple[int, int]:
+    """(stepper, outputs): the addresses of the compiled stepper of ``kind`` and ``coupled``
+    and of the outputs of ``kind``, for the argument types :func:`_step_body` calls them with
+    when its arrays are S, W, CH, Q, P (the policy's) and an actual position of ya's type (an
+    array, or its numba type). The scratch views of Q it makes are C-contiguous like Q."""
+    arrays = (S, W, CH, Q, P)
+    for a in arrays:
+        if not (a.dtype == np.float64 and a.flags.c_contiguous):
+            raise ValueError("step_addresses: the policy arrays must be C-contiguous float64")
+    ts = tuple(typeof(a) for a in arrays)
+    t_ya = ya if isinstance(ya, types.Array) else typeof(ya)
+    if not (t_ya.ndim == 1 and t_ya.layout == "C" and t_ya.dtype == types.float64):
+        raise ValueError("step_addresses: ya must be a C-contiguous float64 vector")
+    T = ts[3].copy(ndim=2, layout="C")  # Q's views: its RK4 rows and its basis scratch
+    B = ts[3].copy(ndim=1, layout="C")
+    c = 1 if coupled else 0
+    kind = int(kind)
+    fs = _address(STEPPERS[kind], (*ts, types.float64, t_ya, types.literal(c), types.int64, T, B))
+    fo = _address(_OUTPUTS[kind], (*ts, t_ya, types.int64, B))
+    return fs, fo
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def _outputs_all(kind, S, W, CH, Q, P, ya, coupled, B):
-    """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the DOFs'
-    sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so the values
-    are the same); distinct phases go through :func:`_basis_dofs`."""
-    n = S.shape[1]
-    if n == 0:
-        return
-    r = R_S if kind == 0 else R_RHO
-    if not _row_equal(S, r):
-        _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
-        _outputs_rows(kind, S, P, ya, coupled, 0.0, False)
-        return
-    s = S[r, 0]
-    if Q[3, 0] != s:
-        _fill_slot(s, CH, Q, 3)
-    N = CH.shape[1]
-    i0, i1 = int(Q[3, 2 + 2 * N]), int(Q[3, 3 + 2 * N])
-    sx = Q[3, 1 + 2 * N]
-    for j in range(n):
-        S[R_F, j] = 0.0
-        S[R_DF, j] = 0.0
-    for i in range(i0, i1):
-        p = Q[3, 1 + i]
-        c = Q[3, 1 + N + i]
-        for j in range(n):
-            w = W[j, i]
-            S[R_F, j] += p * w
-            S[R_DF, j] += c * w
-    _outputs_rows(kind, S, P, ya, coupled, sx, True)
-
-
-@njit(cache=True, error_model="numpy")
-def outputs_numba(kind, S, W, CH, Q, P, ya, coupled):
-    """Evaluate f, df at the current phase and the output rows, in place (after a reset).
-
-    kind and coupled stay run-time values here (one compiled copy: this runs once per reset,
-    not per step); the values are those of the specialised copies in :func:`step_numba`."""
-    _outputs_all(kind, S, W, CH, Q, P, ya, coupled, np.empty(S.shape[1] * (CH.shape[1] + 2)))
-
-
-@njit(cache=True, error_model="numpy", **_NO_RC)
-def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
-    """Advance the packed state S by dt in place and write the outputs (see module docstring).
+def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, via, fs, fo):
+    """Advance the packed state S by dt in place and write the outputs (see the module
+    docstring). Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf.
 
     Stage-major: each integrator stage is one loop over the DOFs, so the DOFs' dependency
     chains overlap. DOFs that share a phase (uncoupled) share one fill of the basis terms;
     otherwise the exponentials of all DOFs run in one vectorised loop (:func:`_basis_dofs`).
-    Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf.
 
-    The scratch (the RK4 rows and the basis scratch) is rows 4... of Q (:func:`new_cache` with
-    n_dof), not an allocation: so the step compiles without reference counting, which its
-    views and inlined helpers would otherwise pay per stage."""
+    The scratch (the RK4 rows and the basis scratch) is rows 4... of Q (:func:`new_cache`
+    with n_dof), not an allocation: so the step compiles without reference counting, which
+    its views and helpers would otherwise pay per stage.
+
+    kind, coupled and via are constants where this is inlined (:func:`step_kernel`'s variants,
+    the rollouts, the loop's tick kernels): numba drops the other kind's code before typing,
+    and the steppers compile for that coupling alone (as a run-time value it makes the DOF
+    loops several times slower). So a run compiles the steppers it uses and nothing else.
+    The stepper and the outputs are calls, not inlined: numba's inlining copies the callee's
+    IR per call site (seconds for the steppers). With via = 1 they are called at the addresses
+    fs, fo (:func:`step_addresses`) rather than linked in, so that the kernels that hold this
+    (the rollout, the tick) do not optimise and emit their code again; LLVM did not inline
+    them into the kernels anyway, so the step runs the same code either way."""
     n = S.shape[1]
     if coupled:
         for j in range(n):
             if not math.isfinite(ya[j]):
                 return 1
-    # the scratch, in Q: the RK4 rows, and the basis scratch unless every stage will share one
-    # phase (uncoupled, and the phase rows equal across DOFs)
+    # the scratch, in Q: the RK4 rows, and the basis scratch unless every stage will share
+    # one phase (uncoupled, and the phase rows equal across DOFs)
     nt = _T_ROWS * n if method == RK4 else 0
     shared = (not coupled and n > 0 and _row_equal(S, R_RHO)
               and (kind != 0 or _row_equal(S, R_S)))
@@ -819,52 +923,99 @@ def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method):
     # at every rate the shipped scenarios use)
     n_sub = _n_substeps(kind, P, dt, coupled)
     h = dt / n_sub
-    # coupled as a literal in each branch: the inlined loops are compiled for that case
-    # alone (as a run-time value it makes the DOF loops several times slower)
-    # (one inlined copy of each stepper and of _outputs_all per branch: the outputs after
-    # every sub-step give the next one its f at the current phase, and the last the result)
-    if coupled:
-        for _m in range(n_sub):
-            if kind == 0:
-                _step_cp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
-            else:
-                _step_dmp_all(S, W, CH, Q, P, h, ya, 1, method, T, B)
-            _outputs_all(kind, S, W, CH, Q, P, ya, 1, B)
-    else:
-        for _m in range(n_sub):
-            if kind == 0:
-                _step_cp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
-            else:
-                _step_dmp_all(S, W, CH, Q, P, h, ya, 0, method, T, B)
-            _outputs_all(kind, S, W, CH, Q, P, ya, 0, B)
+    # the outputs after every sub-step give the next one its f at the current phase, and
+    # the last the result
+    for _m in range(n_sub):
+        if via:  # the stepper and the outputs at their addresses fs, fo (see _call_at)
+            _call_at(fs, (S, W, CH, Q, P, h, ya, coupled, method, T, B))
+            _call_at(fo, (S, W, CH, Q, P, ya, n - n + coupled, B))  # a run-time coupled
+        elif kind == 0:
+            _step_cp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+            _outputs_cp2001(S, W, CH, Q, P, ya, n - n + coupled, B)
+        else:
+            _step_dmp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+            _outputs_dmp(S, W, CH, Q, P, ya, n - n + coupled, B)
     return 0
 
 
-@njit(cache=True, error_model="numpy")
-def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS):
-    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
+def _make_step(kind: int, coupled: int):
+    def step(S, W, CH, Q, P, dt, ya, method):
+        return _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, 0, 0, 0)
 
-    Steps with :func:`step_numba` itself (the same values as online steps, and no second
-    compiled stepper: a first run compiles one)."""
+    return _variant(step, f"step_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}",
+                    **_NO_RC)
+
+
+_COUPLINGS = (0, 1)
+#: The compiled step of each (kind, coupled): ``step(S, W, CH, Q, P, dt, ya, method)``. Each
+#: compiles on its first call, for its kind and coupling alone (a first run waits for the
+#: variants it uses only).
+_STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COUPLINGS}
+
+
+def _make_rollout(kind: int):
+    def rollout(S, W, CH, Q, P, dt, n_steps, method, ya, B, fs, fo, Y, YD, YDD, R, SS):
+        """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start.
+        Steps as the uncoupled online step does (:func:`_step_body`, the same values). ya: the
+        (n_dof,) actual position (never read, uncoupled); B: the outputs' basis scratch; fs, fo:
+        :func:`step_addresses` (the stepper and outputs are called there, not linked in).
+        Allocates nothing, so it compiles without reference counting (see _NO_RC)."""
+        n = S.shape[1]
+        _call_at(fo, (S, W, CH, Q, P, ya, n - n, B))  # a run-time coupled: outputs has one copy
+        for i in range(n_steps + 1):
+            if i > 0:
+                _step_body(kind, S, W, CH, Q, P, dt, ya, 0, method, 1, fs, fo)
+            for j in range(n):
+                Y[i, j] = S[R_OY, j]
+                YD[i, j] = S[R_OYD, j]
+                YDD[i, j] = S[R_OYDD, j]
+                if kind == 0:
+                    R[i, j] = S[R_RHO, j]
+                    SS[i, j] = S[R_S, j]
+                else:
+                    R[i, j] = 1.0 - S[R_RHO, j]
+                    SS[i, j] = S[R_RHO, j]
+
+    return _variant(rollout, f"rollout_{KIND_NAMES[kind]}", **_NO_RC)
+
+
+#: The compiled uncoupled rollout of each kind (see :func:`rollout_numba`).
+_ROLLOUTS = tuple(_make_rollout(k) for k in range(len(KIND_NAMES)))
+
+
+def step_kernel(kind: int, coupled) -> Any:
+    """The compiled step of one kind (0 cp2001, 1 dmp) and coupling (see :func:`step_numba`)."""
+    return _STEPS[int(kind), 1 if coupled else 0]
+
+
+def rollout_kernel(kind: int) -> Any:
+    """The compiled rollout of one kind (see :func:`rollout_numba`)."""
+    return _ROLLOUTS[int(kind)]
+
+
+def outputs_numba(kind, S, W, CH, Q, P, ya, coupled) -> None:
+    """Evaluate f, df at the current phase and the output rows, in place (after a reset): the
+    compiled outputs of ``kind``, its basis scratch allocated here (once per reset, not per
+    step)."""
+    _OUTPUTS[int(kind)](S, W, CH, Q, P, ya, 1 if coupled else 0,
+                        np.empty(S.shape[1] * (CH.shape[1] + 2)))
+
+
+def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method) -> int:
+    """Advance the packed state S by dt in place and write the outputs (see module docstring
+    and :func:`_step_body`): the compiled variant of ``kind`` and ``coupled``
+    (:func:`step_kernel`; callers that step often hold the variant itself)."""
+    return step_kernel(kind, coupled)(S, W, CH, Q, P, dt, ya, method)
+
+
+def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
+    """Uncoupled batch rollout: fill the (n_steps + 1, n_dof) outputs; row 0 is the start (the
+    compiled variant of ``kind``, :func:`rollout_kernel`)."""
     n = S.shape[1]
     ya = np.zeros(n)
-    # A run-time 0, not the literal: numba compiles a literal argument as a version of its own,
-    # so ``0`` here would compile the big step a second time on a first run (~7 s).
-    free = n - n
-    outputs_numba(kind, S, W, CH, Q, P, ya, free)
-    for i in range(n_steps + 1):
-        if i > 0:
-            step_numba(kind, S, W, CH, Q, P, dt, ya, free, method)
-        for j in range(n):
-            Y[i, j] = S[R_OY, j]
-            YD[i, j] = S[R_OYD, j]
-            YDD[i, j] = S[R_OYDD, j]
-            if kind == 0:
-                R[i, j] = S[R_RHO, j]
-                SS[i, j] = S[R_S, j]
-            else:
-                R[i, j] = 1.0 - S[R_RHO, j]
-                SS[i, j] = S[R_RHO, j]
+    fs, fo = step_addresses(kind, 0, S, W, CH, Q, P, ya)
+    rollout_kernel(kind)(S, W, CH, Q, P, dt, n_steps, method, ya,
+                         np.empty(n * (CH.shape[1] + 2)), fs, fo, Y, YD, YDD, R, SS)
 
 
 @njit(cache=True, error_model="numpy")

@@ -28,6 +28,7 @@ from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import FitWarning, InputError
 from cpsim.kinds import Kind, SensorFault, make
+from cpsim.policy.kernels import step_addresses
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
 from cpsim.robots import load_spec
@@ -46,9 +47,9 @@ from cpsim.sim.tick_kernels import (
     RW_GEAR,
     RW_GOAL,
     RW_STRENGTH,
+    SENSE_ONLY,
     tick_act,
-    tick_sense,
-    tick_sense_plan,
+    tick_sense_plan_kernel,
 )
 
 if TYPE_CHECKING:
@@ -506,7 +507,8 @@ class Simulation:
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, act = tick_sense_plan, tick_sense, tick_act
+        sense_plan, act = tick_sense_plan_kernel(kind, coupled), tick_act
+        fs, fo = step_addresses(kind, coupled, S, W, CH, Q, P, L[:0])
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
@@ -524,7 +526,8 @@ class Simulation:
         split = bool(addons) or self.sensor is not None or bool(self._ticking)
         for k in range(n):
             if split or k in hook_ticks:
-                code = sense(L, k, qpos, qvel, idx, nd, limit, counters)
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, SENSE_ONLY)
                 if code:
                     diverged_at = k - 1 if code == MJ_WARNING else k
                     break
@@ -537,11 +540,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None or bool(self._ticking)
-                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters, 0)  # the policy part only
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, 0)  # the policy part only
             else:
-                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters, 1)
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, 1)
             if code:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
