@@ -28,6 +28,7 @@ from cpsim import controller as _ctl
 from cpsim.controller import ComputedTorqueController
 from cpsim.errors import FitWarning, InputError
 from cpsim.kinds import Kind, SensorFault, make
+from cpsim.policy.kernels import step_addresses
 from cpsim.policy_setup import build_policy
 from cpsim.robot import Robot, load_robot
 from cpsim.robots import load_spec
@@ -46,9 +47,9 @@ from cpsim.sim.tick_kernels import (
     RW_GEAR,
     RW_GOAL,
     RW_STRENGTH,
+    SENSE_ONLY,
     tick_act,
-    tick_sense,
-    tick_sense_plan,
+    tick_sense_plan_kernel,
 )
 
 if TYPE_CHECKING:
@@ -240,6 +241,7 @@ class Simulation:
         starts, stops, log_active = self._schedule(n)
         counters = self.data.warning.number  # a view: MuJoCo's per-kind warning counts
         counters[:] = 0
+        self._live_hand = None
         t0 = time.perf_counter()
         with _captured_mujoco_warnings() as texts:
             if self._kernels_apply():
@@ -249,6 +251,7 @@ class Simulation:
         self.loop_time_s = time.perf_counter() - t0
         if diverged_at is None and counters.any():  # the last physics step warned
             diverged_at, code = n - 1, MJ_WARNING
+            self._live_hand = None  # (MuJoCo reset the state within that step)
         if progress is not None:
             progress(1.0)
         end = n if diverged_at is None else diverged_at + 1
@@ -326,8 +329,18 @@ class Simulation:
         (hand_xyz) and for the nominal plan on the nominal posture (nominal_hand_xyz); hand_k
         holds the tick of each sample."""
         ks = self._hand_ticks(q.shape[0])
-        return {"hand_k": ks, "hand_xyz": self._fingertip(q[ks]),
+        return {"hand_k": ks, "hand_xyz": self._arm_hand_path(q, ks),
                 "nominal_hand_xyz": self._fingertip(self._nominal_postures(nominal_y[ks]))}
+
+    #: The fingertip at the hand-path ticks as the fused loop read it (None when not read).
+    _live_hand: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _arm_hand_path(self, q: np.ndarray, ks: np.ndarray) -> np.ndarray:
+        """The arm's fingertip at ticks ks: as the loop read it, else from the logged q."""
+        live = self._live_hand
+        if live is not None and np.array_equal(live[0], ks):
+            return live[1]
+        return self._fingertip(q[ks])
 
     def _hand_ticks(self, n: int) -> np.ndarray:
         """Ticks of the hand-path samples: every HAND_SAMPLE_S and the last, (S,) int64."""
@@ -341,16 +354,31 @@ class Simulation:
         qs[:, self.driven_idx] = driven_rows
         return qs
 
+    def _kinematics_data(self) -> mujoco.MjData:
+        """Scratch MjData for kinematics after the run (the run's own data keeps its state).
+        Made once: a new MjData costs about 0.5 ms, as much as a hundred samples."""
+        if getattr(self, "_fk_data", None) is None:
+            self._fk_data = mujoco.MjData(self.model)
+        return self._fk_data
+
     def _fingertip(self, qs: np.ndarray) -> np.ndarray:
         """Right fingertip positions (S, 3) [m] at joint angles ``qs`` (S, 30), by MuJoCo."""
-        m, d = self.model, mujoco.MjData(self.model)
+        m, d = self.model, self._kinematics_data()
         site = m.site(self.robot.spec.site("right_fingertip")).id
         qadr = self.robot.qpos_adr
+        # views written and read per sample (a fancy index costs more than the copy)
+        q0 = int(qadr[0]) if len(qadr) else 0
+        contiguous = np.array_equal(qadr, np.arange(q0, q0 + len(qadr)))
+        qv = d.qpos[q0:q0 + len(qadr)] if contiguous else None
+        tip = d.site_xpos[site]
         out = np.empty((qs.shape[0], 3))
         for i, q in enumerate(qs):
-            d.qpos[qadr] = q
+            if qv is not None:
+                qv[:] = q
+            else:
+                d.qpos[qadr] = q
             mujoco.mj_kinematics(m, d)
-            out[i] = d.site_xpos[site]
+            out[i] = tip
         return out
 
     def _hooks(self, k: int, starts: dict, stops: dict) -> None:
@@ -479,16 +507,27 @@ class Simulation:
         report_every = max(n // 20, 1)
         n_sub = self.n_sub
         rnea, step = pin.rnea, mujoco.mj_step
-        sense_plan, sense, act = tick_sense_plan, tick_sense, tick_act
+        sense_plan, act = tick_sense_plan_kernel(kind, coupled), tick_act
+        fs, fo = step_addresses(kind, coupled, S, W, CH, Q, P, L[:0])
         RW[RW_STRENGTH, :nj] = self.strength
         RW[RW_GOAL, :nd] = self.goal
         diverged_at, code = None, 0
+        # The fingertip at the hand-path ticks, read after the tick's (first) physics step:
+        # mj_step's forward pass computed it from the q logged at that tick, with the same
+        # kinematics as _fingertip (tests/test_bench_loop.py compares with the reference path,
+        # which computes it afterwards). Not with RK4, whose last pass is at a later state.
+        hand_ks = self._hand_ticks(n) if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4 \
+            else np.zeros(0, np.int64)
+        hand_xyz = np.empty((len(hand_ks), 3))
+        tip = d.site_xpos[m.site(self.robot.spec.site("right_fingertip")).id]
+        hi, next_hand = 0, int(hand_ks[0]) if len(hand_ks) else -1
         # Sensing and the policy are split only on ticks with Python work between them; a
         # sensor fault is switched on and off at hook ticks, so ``split`` changes only there.
         split = bool(addons) or self.sensor is not None or bool(self._ticking)
         for k in range(n):
             if split or k in hook_ticks:
-                code = sense(L, k, qpos, qvel, idx, nd, limit, counters)
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, SENSE_ONLY)
                 if code:
                     diverged_at = k - 1 if code == MJ_WARNING else k
                     break
@@ -501,11 +540,11 @@ class Simulation:
                 RW[RW_STRENGTH, :nj] = self.strength
                 RW[RW_GOAL, :nd] = self.goal
                 split = bool(addons) or self.sensor is not None or bool(self._ticking)
-                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters, 0)  # the policy part only
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, 0)  # the policy part only
             else:
-                code = sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB,
-                                  RW, qpos, qvel, limit, counters, 1)
+                code = sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW,
+                                  qpos, qvel, limit, counters, 1)
             if code:
                 if code == BAD_FED:
                     raise InputError(f"y_actual must be finite; got {fed_log[k]} (the state "
@@ -518,10 +557,13 @@ class Simulation:
             if code:
                 diverged_at = k
                 break
-            if n_sub == 1:
-                step(m, d)
-            else:
-                for _ in range(n_sub):
+            step(m, d)
+            if k == next_hand:
+                hand_xyz[hi] = tip
+                hi += 1
+                next_hand = int(hand_ks[hi]) if hi < len(hand_ks) else -1
+            if n_sub > 1:
+                for _ in range(n_sub - 1):
                     step(m, d)
             if d.ncon:
                 con_log[k, 0] = _contact_normal_force(m, d)
@@ -533,6 +575,10 @@ class Simulation:
         col["saturated"] = col["saturated"] != 0.0
         col["contact_force"] = col["contact_force"][:, 0]
         col["mocap_pos"] = col["mocap_pos"].reshape(n, nmoc, 3)
+        # Only a run that ended normally has every sample (and none from a step that warned:
+        # run() checks the counters after the last step).
+        self._live_hand = (hand_ks, hand_xyz) if diverged_at is None and hi == len(hand_ks) \
+            and len(hand_ks) else None
         return col, diverged_at, code
 
     def robot_xml(self) -> str:

@@ -1,11 +1,13 @@
 """The closed loop's per-tick glue, compiled: used by ``cpsim.sim.loop.Simulation``.
 
 The per-tick glue of the loop (log rows, divergence check, policy step, reference acceleration,
-damping, clipping, actuator weakness, the actuator map) runs in three compiled calls instead of
-some thirty numpy calls. They do the same floating-point operations in the same order as the
-runner's reference path (``Simulation.use_kernels = False``), so both give bit-identical logs
-(tests/test_bench_loop.py). Only one kernel embeds the policy step (tick_sense_plan, with or
-without its sensing part): compiling the step into a kernel is most of a first run's wait.
+damping, clipping, actuator weakness, the actuator map) runs in two compiled calls per tick
+(three on a tick with Python hooks) instead of some thirty numpy calls. They do the same
+floating-point operations in the same order as the runner's reference path
+(``Simulation.use_kernels = False``), so both give bit-identical logs (tests/test_bench_loop.py).
+Only one kernel holds the policy step (tick_sense_plan, with or without its sensing part, or its
+sensing alone), compiled for the policy's kind and coupling alone, and it calls the step's
+compiled stepper and outputs at their addresses rather than compiling them in again.
 No ``nogil``: releasing and taking back the GIL costs more than these calls do.
 
 All per-tick values go into one flat log buffer ``L`` made of one C-ordered (n_ticks, width)
@@ -18,6 +20,7 @@ driven joint indices, then the actuated joint indices.
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from numba import njit
 
@@ -32,6 +35,8 @@ _INF = float("inf")
 RW_STRENGTH, RW_GOAL, RW_GEAR = range(3)
 #: Return codes of the tick kernels: why a tick ended the run (see ``cpsim.sim.loop.CAUSES``).
 OK, BAD_STATE, BAD_FED, BAD_PLAN, BAD_TORQUE, MJ_WARNING = range(6)
+#: ``sense`` of :func:`tick_sense_plan_kernel`'s kernels: sense only, no policy step.
+SENSE_ONLY = 2
 
 
 @njit(cache=True, inline="always")
@@ -58,67 +63,78 @@ def _sense(L, k, qpos, qvel, idx, nd, limit, warnings):
     return 0
 
 
-@njit(cache=True, inline="always")
-def _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit):
-    """Step the policy from the fed row of L (k > 0), log plan, phase and goal, and write the
-    controller's desired vectors and reference acceleration into CB. BAD_FED when fed is not
-    finite, BAD_PLAN when the plan is not finite or its angle beyond ``limit``."""
-    kd = k * nd
-    of = idx[I_FED] + kd
-    if k > 0:
-        if _pk.step_numba(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method):
-            return BAD_FED
-    oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
-    o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
-    bad = 0
-    for j in range(nd):
-        y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
-        if not (abs(y) < limit and abs(yd) < _INF and abs(ydd) < _INF):
-            bad = 1
-        L[oy + j] = y
-        L[oyd + j] = yd
-        L[oydd + j] = ydd
-        if kind == 0:
-            L[o_r + j] = S[_pk.R_RHO, j]
-            L[o_s + j] = S[_pk.R_S, j]
-        else:
-            x = S[_pk.R_RHO, j]
-            L[o_r + j] = 1.0 - x
-            L[o_s + j] = x
-        L[og + j] = RW[RW_GOAL, j]
-        i = idx[N_I + j]
-        CB[_ctl.R_Y, i] = y
-        CB[_ctl.R_YD, i] = yd
-        CB[_ctl.R_YDD, i] = ydd
-    if bad:  # the row is logged, so the log shows the bad plan
-        return BAD_PLAN
-    nj = CB.shape[1]
-    oq, oqd = idx[I_Q] + k * nj, idx[I_QD] + k * nj
-    for i in range(nj):
-        CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
-                           + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
-                           + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
-    return OK
+def _make_tick_sense_plan(kind: int, coupled: int):
+    def tick_sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW, qpos, qvel,
+                        limit, warnings, sense):
+        # Sensing (if sense; nothing more if sense is SENSE_ONLY). Then step the policy from
+        # the fed row of L (k > 0), log plan, phase and goal, and write the controller's desired
+        # vectors and reference acceleration into CB. BAD_FED when fed is not finite, BAD_PLAN
+        # when the plan is not finite or its angle beyond ``limit``. (One body, not inlined
+        # helpers: numba's inlining copies the callee's IR, and this one holds the step's.)
+        if sense:
+            r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
+            if r or sense == SENSE_ONLY:
+                return r
+        kd = k * nd
+        of = idx[I_FED] + kd
+        if k > 0:
+            if _pk._step_body(kind, S, W, CH, Q, P, dt, L[of:of + nd], coupled, method, 1, fs,
+                              fo):
+                return BAD_FED
+        oy, oyd, oydd = idx[I_Y] + kd, idx[I_YD] + kd, idx[I_YDD] + kd
+        o_r, o_s, og = idx[I_R] + kd, idx[I_S] + kd, idx[I_GOAL] + kd
+        bad = 0
+        for j in range(nd):
+            y, yd, ydd = S[_pk.R_OY, j], S[_pk.R_OYD, j], S[_pk.R_OYDD, j]
+            if not (abs(y) < limit and abs(yd) < _INF and abs(ydd) < _INF):
+                bad = 1
+            L[oy + j] = y
+            L[oyd + j] = yd
+            L[oydd + j] = ydd
+            if kind == 0:
+                L[o_r + j] = S[_pk.R_RHO, j]
+                L[o_s + j] = S[_pk.R_S, j]
+            else:
+                x = S[_pk.R_RHO, j]
+                L[o_r + j] = 1.0 - x
+                L[o_s + j] = x
+            L[og + j] = RW[RW_GOAL, j]
+            i = idx[N_I + j]
+            CB[_ctl.R_Y, i] = y
+            CB[_ctl.R_YD, i] = yd
+            CB[_ctl.R_YDD, i] = ydd
+        if bad:  # the row is logged, so the log shows the bad plan
+            return BAD_PLAN
+        nj = CB.shape[1]
+        oq, oqd = idx[I_Q] + k * nj, idx[I_QD] + k * nj
+        for i in range(nj):
+            CB[_ctl.R_A, i] = (CB[_ctl.R_YDD, i]
+                               + CB[_ctl.R_KD, i] * (CB[_ctl.R_YD, i] - L[oqd + i])
+                               + CB[_ctl.R_KP, i] * (CB[_ctl.R_Y, i] - L[oq + i]))
+        return OK
+
+    # the step's error model (its divisions as numpy's), and no reference counting: the tick
+    # allocates nothing, and counting would cost every view of the inlined step
+    name = f"tick_sense_plan_{_pk.KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}"
+    return _pk._variant(tick_sense_plan, name, **_pk._NO_RC)
 
 
-@njit(cache=True)
-def tick_sense(L, k, qpos, qvel, idx, nd, limit, warnings):
-    """Sensing only (ticks with hooks in Python between sensing and the policy)."""
-    return _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
+#: Sensing (if ``sense``), policy and reference acceleration in one call, for each (kind,
+#: coupled): ``tick_sense_plan(S, W, CH, Q, P, fs, fo, dt, method, L, k, idx, nd, CB, RW, qpos,
+#: qvel, limit, warnings, sense)``, a return code (OK, ...). fs, fo: the addresses of the step's
+#: compiled parts (``cpsim.policy.kernels.step_addresses``), called there rather than compiled
+#: into each kernel again. A tick with Python hooks between sensing
+#: and the policy calls it twice: with sense = SENSE_ONLY, then with sense = 0 (the policy
+#: part alone). One kernel for all three, as every kernel compiled costs a first run a
+#: fraction of a second, and one that embeds the policy step seconds. One variant per kind and
+#: coupling, each compiled on its first call: a run compiles the one it uses.
+_TICK_SENSE_PLAN = {(k, c): _make_tick_sense_plan(k, c)
+                    for k in range(len(_pk.KIND_NAMES)) for c in (0, 1)}
 
 
-@njit(cache=True)
-def tick_sense_plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, qpos,
-                    qvel, limit, warnings, sense):
-    """Sensing (if ``sense``), policy and reference acceleration in one call; a return code
-    (OK, ...). With sense = 0 it is the policy part alone, after :func:`tick_sense` and the
-    Python hooks: one kernel for both, as every kernel that embeds the policy step compiles
-    it again (seconds on a first run)."""
-    if sense:
-        r = _sense(L, k, qpos, qvel, idx, nd, limit, warnings)
-        if r:
-            return r
-    return _plan(kind, S, W, CH, Q, P, dt, coupled, method, L, k, idx, nd, CB, RW, limit)
+def tick_sense_plan_kernel(kind: int, coupled) -> Any:
+    """The compiled sensing-and-policy tick of one policy kind and coupling (see above)."""
+    return _TICK_SENSE_PLAN[int(kind), 1 if coupled else 0]
 
 
 @njit(cache=True)
@@ -176,5 +192,5 @@ def _tie_cache_to_sources(dispatchers: tuple, modules: tuple) -> None:
         pass
 
 
-_tie_cache_to_sources((tick_sense, tick_sense_plan, tick_act),
+_tie_cache_to_sources((tick_act, *_TICK_SENSE_PLAN.values()),
                       (sys.modules[__name__], _pk, _ctl))
