@@ -1018,11 +1018,18 @@ def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) 
                          np.empty(n * (CH.shape[1] + 2)), fs, fo, Y, YD, YDD, R, SS)
 
 
-@njit(cache=True, error_model="numpy")
+# The fit kernels write into arrays their Python wrappers allocate: a kernel that allocates
+# compiles numba's np.zeros / np.full as well, a third of its compile on a first run.
 def velocity_from_demo_numba(t, y, g, a_v, beta):
     """Numba twin of :func:`velocity_from_demo_numpy`."""
+    v = np.zeros(y.shape)
+    _velocity_from_demo_into(t, y, g, float(a_v), float(beta), v)
+    return v
+
+
+@njit(cache=True, error_model="numpy", **_NO_RC)
+def _velocity_from_demo_into(t, y, g, a_v, beta, v):
     T, n = y.shape
-    v = np.zeros((T, n))
     for k in range(T - 1):
         h = t[k + 1] - t[k]
         E = math.exp(-a_v * h)
@@ -1030,16 +1037,20 @@ def velocity_from_demo_numba(t, y, g, a_v, beta):
         for j in range(n):
             m = (y[k + 1, j] - y[k, j]) / h
             v[k + 1, j] = E * v[k, j] + beta * (g[j] - y[k, j]) * (1.0 - E) - beta * m * c2
-    return v
 
 
-@njit(cache=True, error_model="numpy")
 def rls_numba(psi, u, target, lam, p0, w_fixed, min_weight):
     """Numba twin of :func:`rls_numpy`."""
+    W = np.zeros((u.shape[1], psi.shape[1]))
+    Pm = np.full(W.shape, float(p0))
+    _rls_into(psi, u, target, float(lam), w_fixed, float(min_weight), W, Pm)
+    return W
+
+
+@njit(cache=True, error_model="numpy", **_NO_RC)
+def _rls_into(psi, u, target, lam, w_fixed, min_weight, W, Pm):
     T, N = psi.shape
     n = u.shape[1]
-    W = np.zeros((n, N))
-    Pm = np.full((n, N), p0)
     for k in range(T):
         for j in range(n):
             uk = u[k, j]
@@ -1051,4 +1062,3 @@ def rls_numba(psi, u, target, lam, p0, w_fixed, min_weight):
                 p = p / (lam + ps * uk * uk * p)
                 Pm[j, i] = p
                 W[j, i] = W[j, i] + ps * p * uk * (target[k, j] - W[j, i] * uk)
-    return W
