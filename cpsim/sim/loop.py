@@ -481,13 +481,15 @@ class Simulation:
         nj, nd = len(self.joints), len(self.driven)
         m, d = self.model, self.data
         nmoc, nu = m.nmocap, m.nu
-        widths = (nj, nj, nd, nd, nd, nd, nd, nd, nd, nj, nj, 1, 3 * nmoc)
+        # saturation has no block in L (width 0): it is logged as bools in sat_log
+        widths = (nj, nj, nd, nd, nd, nd, nd, nd, nd, nj, 0, 1, 3 * nmoc)
         offs = n * np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)  # I_Q ... I_END
         idx = np.concatenate([offs, [N_I + nd], self.driven_idx, self.act_joint]).astype(np.int64)
         L = np.zeros(int(offs[-1]))
         col = {name: L[offs[i]:offs[i + 1]].reshape(n, widths[i]) for i, name in enumerate(
             ("q", "qd", "plan_y", "plan_yd", "plan_ydd", "phase_r", "phase_s", "fed_y", "goal",
              "tau", "saturated", "contact_force", "mocap_pos"))}
+        col["saturated"] = sat_log = np.zeros((n, nj), dtype=bool)
         self.log_q, self.log_qd = col["q"], col["qd"]
         fed_log, con_log = col["fed_y"], col["contact_force"]
         RW = np.zeros((3, max(nj, nu, nd)))
@@ -553,7 +555,8 @@ class Simulation:
                 # the last one logged.
                 diverged_at = k - 1 if code == MJ_WARNING else k
                 break
-            code = act(L, k, idx, CB, sat, rnea(pm, pdata, qpos, qvel, a), RW, dctrl, mocap)
+            code = act(L, k, idx, CB, sat, sat_log, rnea(pm, pdata, qpos, qvel, a), RW, dctrl,
+                       mocap)
             if code:
                 diverged_at = k
                 break
@@ -572,7 +575,6 @@ class Simulation:
         last = n - 1 if diverged_at is None else diverged_at - 1
         if last >= 0:
             self.last_fed = fed_log[last]
-        col["saturated"] = col["saturated"] != 0.0
         col["contact_force"] = col["contact_force"][:, 0]
         col["mocap_pos"] = col["mocap_pos"].reshape(n, nmoc, 3)
         # Only a run that ended normally has every sample (and none from a step that warned:

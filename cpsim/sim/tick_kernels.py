@@ -138,12 +138,13 @@ def tick_sense_plan_kernel(kind: int, coupled) -> Any:
 
 
 @njit(cache=True)
-def tick_act(L, k, idx, CB, sat, tau_raw, RW, ctrl, mocap):
+def tick_act(L, k, idx, CB, sat, SL, tau_raw, RW, ctrl, mocap):
     """Damping, clipping (as ``ComputedTorqueController.compute``), weakness, the log of tau,
-    saturation and mocap positions, and ctrl = tau[act_joint] / gear. BAD_TORQUE (and nothing
-    written to ctrl) when the inverse dynamics gave a torque that is not finite."""
+    saturation (row k of the bool log SL: a byte a joint, not a float in L) and mocap
+    positions, and ctrl = tau[act_joint] / gear. BAD_TORQUE (and nothing written to ctrl)
+    when the inverse dynamics gave a torque that is not finite."""
     nj = tau_raw.shape[0]
-    oqd, ot, osat = idx[I_QD] + k * nj, idx[I_TAU] + k * nj, idx[I_SAT] + k * nj
+    oqd, ot = idx[I_QD] + k * nj, idx[I_TAU] + k * nj
     for i in range(nj):
         if not abs(tau_raw[i]) < _INF:
             return BAD_TORQUE
@@ -161,7 +162,7 @@ def tick_act(L, k, idx, CB, sat, tau_raw, RW, ctrl, mocap):
             sat[i] = False
         CB[_ctl.R_TAU, i] = t
         L[ot + i] = t * RW[RW_STRENGTH, i]
-        L[osat + i] = 1.0 if sat[i] else 0.0
+        SL[k, i] = sat[i]
     a0 = idx[I_ACT]
     for c in range(ctrl.shape[0]):
         ctrl[c] = L[ot + idx[a0 + c]] / RW[RW_GEAR, c]
