@@ -29,12 +29,15 @@ def _close(a, b, what):
 @pytest.mark.parametrize("kind", ["cp2001", "dmp"])
 @pytest.mark.parametrize("coupled", [0, 1])
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
-def test_each_step_variant_is_its_kind_and_coupling(kind, coupled, integrator):
-    pol = fit(*bench_demo(5), kind=kind, integrator=integrator)
+@pytest.mark.parametrize("n_dof", [5, K.UNION_MIN_DOFS + 1])  # the narrow and the wide variant
+def test_each_step_variant_is_its_kind_and_coupling(kind, coupled, integrator, n_dof):
+    pol = fit(*bench_demo(n_dof), kind=kind, integrator=integrator)
     code, S, W, CH, Q, P = pol._args
-    fn = K.step_kernel(code, coupled)
-    assert fn is K._STEPS[code, coupled]
-    assert fn.py_func.__name__ == f"step_{kind}_{'coupled' if coupled else 'free'}"
+    fn = K.step_kernel(code, coupled, n_dof)
+    wide = n_dof >= K.UNION_MIN_DOFS
+    assert fn is K._STEPS[code, coupled, int(wide)] and pol._coupled is K._STEPS[code, 1, wide]
+    assert fn.py_func.__name__ == (f"step_{kind}_{'coupled' if coupled else 'free'}"
+                                   f"{'' if wide else '_narrow'}")
     Sn, Qn = S.copy(), K.new_cache(pol.n_basis, pol.n_dof)
     rng = np.random.default_rng(3)
     for k in range(120):
@@ -104,5 +107,8 @@ def test_a_warm_cache_compiles_no_variant_again(tmp_path):
     runs = [json.loads(subprocess.run([sys.executable, "-c", _COMPILES_SNIPPET], env=env,
                                       check=True, capture_output=True, text=True,
                                       timeout=600).stdout.splitlines()[-1]) for _ in range(2)]
-    assert {"rollout_dmp", "step_dmp_free", "step_dmp_coupled", "outputs_dmp"} <= set(runs[0])
+    # (3 DOFs: the narrow variants, and the basis helpers they call, rebound under own names)
+    assert {"rollout_dmp", "step_dmp_free_narrow", "step_dmp_coupled_narrow",
+            "outputs_dmp_narrow", "_step_dmp_all_narrow", "_basis_dofs_narrow"} <= set(runs[0])
+    assert "_basis_dofs_union" not in runs[0]  # narrow: the union path is not compiled
     assert not [n for n in runs[1] if not n.startswith(("ol_", "impl"))], runs[1]

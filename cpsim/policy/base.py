@@ -161,8 +161,11 @@ class Policy(abc.ABC):
         """Pre-bind the kernel and its array arguments: a step then costs one dispatch."""
         self._args = (self._kind_code, self._S, self.weights_, self._CH, self._Q, self._P)
         # the step of each coupling for this kind (compiled: one variant each, see step_kernel)
-        pick = K.step_kernel if self.backend == "numba" else K.step_numpy_kernel
-        self._free, self._coupled = pick(self._kind_code, 0), pick(self._kind_code, 1)
+        if self.backend == "numba":
+            n = self.n_dof
+            self._free, self._coupled = (K.step_kernel(self._kind_code, c, n) for c in (0, 1))
+        else:
+            self._free, self._coupled = (K.step_numpy_kernel(self._kind_code, c) for c in (0, 1))
         self._bound = self._args[1:]
 
     # ------------------------------------------------------------------ fit quality

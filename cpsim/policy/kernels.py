@@ -42,6 +42,7 @@ so a coarse control rate still integrates the same plan.
 from __future__ import annotations
 
 import math
+import types as pytypes
 from typing import Any
 
 import numpy as np
@@ -570,8 +571,9 @@ def _basis_dofs(ph, W, CH, B, with_df, F, DF):
         raise ValueError("_basis_dofs: scratch B shorter than n_dof (n_basis + 2)")
     # with_df as a run-time bool: the callers pass literals, each of which would compile a
     # version of its own of the union path (only this function is compiled twice)
-    if n >= UNION_MIN_DOFS and _basis_dofs_union(ph, W, CH, B, with_df is not False, F, DF):
-        return
+    if _UNION:  # a constant: the narrow variant (_basis_dofs_narrow) has no union path at all
+        if n >= UNION_MIN_DOFS and _basis_dofs_union(ph, W, CH, B, with_df is not False, F, DF):
+            return
     # DOF by DOF: the terms are those of :func:`_fill_slot` (same range, same sums in the same
     # order), but the exponentials of all DOFs go through one long loop of :func:`_exp_neg`,
     # which vectorises. B: the exponents, then each DOF's range.
@@ -620,8 +622,11 @@ def _basis_dofs(ph, W, CH, B, with_df, F, DF):
 
 
 #: Fewest DOFs for which :func:`_basis_dofs_union` is tried (below, the loops across DOFs
-#: are too short to gain from vectorising).
+#: are too short to gain from vectorising). A policy with fewer DOFs steps with the narrow
+#: variants (:data:`WIDE`), which do not even compile the union path (2-3 s of a first run).
 UNION_MIN_DOFS = 8
+#: Whether :func:`_basis_dofs` tries the union path (False in its narrow variant only).
+_UNION = True
 #: Half-width of the band around SKIP_EXPONENT, relative to (1 + the smallest exponent), in
 #: which :func:`_basis_dofs_union` gives up (see there): far above the few ulps by which the
 #: exponent's two roundings h (d d) and (h d) d can differ.
@@ -981,6 +986,34 @@ def _step_dmp_all(S, W, CH, Q, P, dt, ya, coupled, method, T, B):
         S[R_RHO, j] += c6 * T[6, j]
 
 
+def _rebound(disp, name: str, **callees):
+    """The compiled function ``disp`` again, under its own ``name`` (numba keys its cache
+    files on the name), with the module globals ``callees`` replaced: the same code, calling
+    other compiled functions (or reading other constants)."""
+    f = disp.py_func
+    g = pytypes.FunctionType(f.__code__, {**f.__globals__, **callees}, name, f.__defaults__,
+                             f.__closure__)
+    g.__qualname__, g.__doc__, g.__module__ = name, f.__doc__, f.__module__
+    options = {k: v for k, v in disp.targetoptions.items() if k != "nopython"}
+    return njit(cache=True, **options)(g)
+
+
+# The narrow variants, for policies of fewer than UNION_MIN_DOFS DOFs: the same code without
+# the union path (see _UNION), so that their first compile does not pay for it.
+_basis_dofs_narrow = _rebound(_basis_dofs, "_basis_dofs_narrow", _UNION=False)
+_basis_f_all_narrow = _rebound(_basis_f_all, "_basis_f_all_narrow",
+                               _basis_dofs=_basis_dofs_narrow)
+_step_cp_all_narrow = _rebound(_step_cp_all, "_step_cp_all_narrow",
+                               _basis_f_all=_basis_f_all_narrow)
+_step_dmp_all_narrow = _rebound(_step_dmp_all, "_step_dmp_all_narrow",
+                                _basis_f_all=_basis_f_all_narrow)
+
+
+def wide(n_dof: int) -> int:
+    """1 when a policy of n_dof DOFs steps with the wide variants (the union path), else 0."""
+    return 1 if n_dof >= UNION_MIN_DOFS else 0
+
+
 #: Names of the kind codes, for the names of the compiled variants.
 KIND_NAMES = ("cp2001", "dmp")
 
@@ -997,7 +1030,7 @@ def _variant(py_func, name: str, **options):
     return njit(cache=True, error_model="numpy", **options)(py_func)
 
 
-def _make_outputs(kind: int):
+def _make_outputs(kind: int, wide: int):
     def outputs(S, W, CH, Q, P, ya, coupled, B):
         """The output rows of every DOF. A phase shared by every DOF fills slot 3 once; the
         DOFs' sums then run basis-outer, DOF-inner (each in the order of a single DOF's sum, so
@@ -1011,7 +1044,10 @@ def _make_outputs(kind: int):
         shared = _row_equal(S, r)
         sx = 0.0
         if not shared:
-            _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
+            if wide:
+                _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
+            else:
+                _basis_dofs_narrow(S[r], W, CH, B, True, S[R_F], S[R_DF])
         else:
             s = S[r, 0]
             if Q[3, 0] != s:
@@ -1031,14 +1067,18 @@ def _make_outputs(kind: int):
                     S[R_DF, j] += c * w
         _outputs_rows(kind, S, P, ya, coupled, sx, shared)
 
-    return _variant(outputs, f"outputs_{KIND_NAMES[kind]}", **_NO_RC)
+    return _variant(outputs, f"outputs_{KIND_NAMES[kind]}{'' if wide else '_narrow'}",
+                    **_NO_RC)
 
 
-#: The stepper of each kind code.
-STEPPERS = (_step_cp_all, _step_dmp_all)
-#: The compiled outputs of each kind code: ``outputs(S, W, CH, Q, P, ya, coupled, B)`` (coupled
-#: a run-time int; B the basis scratch, at least n_dof (n_basis + 2) floats).
-_outputs_cp2001, _outputs_dmp = _OUTPUTS = (_make_outputs(0), _make_outputs(1))
+#: The stepper of each (kind code, wide).
+STEPPERS = {(0, 1): _step_cp_all, (1, 1): _step_dmp_all,
+            (0, 0): _step_cp_all_narrow, (1, 0): _step_dmp_all_narrow}
+#: The compiled outputs of each (kind code, wide): ``outputs(S, W, CH, Q, P, ya, coupled, B)``
+#: (coupled a run-time int; B the basis scratch, at least n_dof (n_basis + 2) floats).
+_OUTPUTS = {(k, w): _make_outputs(k, w) for k in (0, 1) for w in (0, 1)}
+_outputs_cp2001, _outputs_dmp = _OUTPUTS[0, 1], _OUTPUTS[1, 1]
+_outputs_cp2001_narrow, _outputs_dmp_narrow = _OUTPUTS[0, 0], _OUTPUTS[1, 0]
 
 
 @intrinsic
@@ -1095,14 +1135,14 @@ def step_addresses(kind: int, coupled, S, W, CH, Q, P, ya) -> tuple[int, int]:
     T = ts[3].copy(ndim=2, layout="C")  # Q's views: its RK4 rows and its basis scratch
     B = ts[3].copy(ndim=1, layout="C")
     c = 1 if coupled else 0
-    kind = int(kind)
-    fs = _address(STEPPERS[kind], (*ts, types.float64, t_ya, types.literal(c), types.int64, T, B))
-    fo = _address(_OUTPUTS[kind], (*ts, t_ya, types.int64, B))
+    key = int(kind), wide(S.shape[1])
+    fs = _address(STEPPERS[key], (*ts, types.float64, t_ya, types.literal(c), types.int64, T, B))
+    fo = _address(_OUTPUTS[key], (*ts, t_ya, types.int64, B))
     return fs, fo
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, via, fs, fo):
+def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, via, fs, fo, wide=1):
     """Advance the packed state S by dt in place and write the outputs (see the module
     docstring). Returns 0, or 1 without touching S when a coupled ``ya`` holds NaN or inf.
 
@@ -1151,28 +1191,35 @@ def _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, via, fs, fo):
         if via:  # the stepper and the outputs at their addresses fs, fo (see _call_at)
             _call_at(fs, (S, W, CH, Q, P, h, ya, coupled, method, T, B))
             _call_at(fo, (S, W, CH, Q, P, ya, n - n + coupled, B))  # a run-time coupled
-        elif kind == 0:
+        elif kind == 0 and wide:
             _step_cp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
             _outputs_cp2001(S, W, CH, Q, P, ya, n - n + coupled, B)
-        else:
+        elif kind == 0:
+            _step_cp_all_narrow(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+            _outputs_cp2001_narrow(S, W, CH, Q, P, ya, n - n + coupled, B)
+        elif wide:
             _step_dmp_all(S, W, CH, Q, P, h, ya, coupled, method, T, B)
             _outputs_dmp(S, W, CH, Q, P, ya, n - n + coupled, B)
+        else:
+            _step_dmp_all_narrow(S, W, CH, Q, P, h, ya, coupled, method, T, B)
+            _outputs_dmp_narrow(S, W, CH, Q, P, ya, n - n + coupled, B)
     return 0
 
 
-def _make_step(kind: int, coupled: int):
+def _make_step(kind: int, coupled: int, wide: int):
     def step(S, W, CH, Q, P, dt, ya, method):
-        return _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, 0, 0, 0)
+        return _step_body(kind, S, W, CH, Q, P, dt, ya, coupled, method, 0, 0, 0, wide)
 
-    return _variant(step, f"step_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}",
-                    **_NO_RC)
+    return _variant(step, f"step_{KIND_NAMES[kind]}_{'coupled' if coupled else 'free'}"
+                    f"{'' if wide else '_narrow'}", **_NO_RC)
 
 
 _COUPLINGS = (0, 1)
-#: The compiled step of each (kind, coupled): ``step(S, W, CH, Q, P, dt, ya, method)``. Each
-#: compiles on its first call, for its kind and coupling alone (a first run waits for the
-#: variants it uses only).
-_STEPS = {(k, c): _make_step(k, c) for k in range(len(KIND_NAMES)) for c in _COUPLINGS}
+#: The compiled step of each (kind, coupled, wide): ``step(S, W, CH, Q, P, dt, ya, method)``.
+#: Each compiles on its first call, for its kind, coupling and width alone (a first run waits
+#: for the variants it uses only).
+_STEPS = {(k, c, w): _make_step(k, c, w) for k in range(len(KIND_NAMES)) for c in _COUPLINGS
+          for w in (0, 1)}
 
 
 def _make_rollout(kind: int):
@@ -1205,9 +1252,10 @@ def _make_rollout(kind: int):
 _ROLLOUTS = tuple(_make_rollout(k) for k in range(len(KIND_NAMES)))
 
 
-def step_kernel(kind: int, coupled) -> Any:
-    """The compiled step of one kind (0 cp2001, 1 dmp) and coupling (see :func:`step_numba`)."""
-    return _STEPS[int(kind), 1 if coupled else 0]
+def step_kernel(kind: int, coupled, n_dof: int) -> Any:
+    """The compiled step of one kind (0 cp2001, 1 dmp) and coupling for n_dof DOFs (the wide
+    or the narrow variant, see :func:`wide`; :func:`step_numba`)."""
+    return _STEPS[int(kind), 1 if coupled else 0, wide(n_dof)]
 
 
 def rollout_kernel(kind: int) -> Any:
@@ -1219,15 +1267,15 @@ def outputs_numba(kind, S, W, CH, Q, P, ya, coupled) -> None:
     """Evaluate f, df at the current phase and the output rows, in place (after a reset): the
     compiled outputs of ``kind``, its basis scratch allocated here (once per reset, not per
     step)."""
-    _OUTPUTS[int(kind)](S, W, CH, Q, P, ya, 1 if coupled else 0,
-                        np.empty(S.shape[1] * (CH.shape[1] + 2)))
+    _OUTPUTS[int(kind), wide(S.shape[1])](S, W, CH, Q, P, ya, 1 if coupled else 0,
+                                          np.empty(S.shape[1] * (CH.shape[1] + 2)))
 
 
 def step_numba(kind, S, W, CH, Q, P, dt, ya, coupled, method) -> int:
     """Advance the packed state S by dt in place and write the outputs (see module docstring
     and :func:`_step_body`): the compiled variant of ``kind`` and ``coupled``
     (:func:`step_kernel`; callers that step often hold the variant itself)."""
-    return step_kernel(kind, coupled)(S, W, CH, Q, P, dt, ya, method)
+    return step_kernel(kind, coupled, S.shape[1])(S, W, CH, Q, P, dt, ya, method)
 
 
 def rollout_numba(kind, S, W, CH, Q, P, dt, n_steps, method, Y, YD, YDD, R, SS) -> None:
