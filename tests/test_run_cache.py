@@ -143,3 +143,35 @@ def test_path_deviation_equals_the_brute_force_distance():
         for path in (near, far):
             assert path_deviation(path, ref) == pytest.approx(_brute_force(path, ref),
                                                               rel=1e-12, abs=1e-15)
+
+
+def test_runs_in_threads_of_one_worker_keep_their_own_hand_paths():
+    """A Dask worker may run several threads on one process cache (a remote ``dask worker``
+    has one per core by default): the scratch MjData of the hand paths must not be shared
+    between concurrent runs. sensor_noise takes the reference loop, so its hand path is
+    computed from the logged q on that scratch after the run."""
+    import sys
+    import threading
+
+    sc = load_scenario("sensor_noise", {"run.duration_s": 1.0})
+    cache = RunCache()
+    seeds = range(4)
+    alone = {s: run_cached(sc, seed=s, cache=cache).log["hand_xyz"] for s in seeds}
+    got: dict[int, np.ndarray] = {}
+
+    def work(s: int) -> None:
+        got[s] = run_cached(sc, seed=s, cache=cache).log["hand_xyz"]
+
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # interleave the threads often (the default is 5 ms)
+    try:
+        for _ in range(2):
+            threads = [threading.Thread(target=work, args=(s,)) for s in seeds]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join()
+            for s in seeds:
+                assert np.array_equal(got[s], alone[s]), s
+    finally:
+        sys.setswitchinterval(switch)

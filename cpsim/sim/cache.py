@@ -30,6 +30,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import threading
 from collections import OrderedDict
 from typing import TYPE_CHECKING, Any
 
@@ -151,8 +152,9 @@ class _Scene:
     #: robot's path, on_path_s, moves with the run's goal while the scene stays the same).
     xml: _Lru = dataclasses.field(default_factory=lambda: _Lru(MAX_POLICIES))
     ik: dict = dataclasses.field(default_factory=dict)
-    #: Scratch MjData for the runs' hand paths (each run's model is a same-sized copy).
-    fk_data: Any = None
+    #: Scratch MjData for the runs' hand paths (each run's model is a same-sized copy), one per
+    #: thread: a Dask worker may run several runs at once on one process cache.
+    fk_data: dict = dataclasses.field(default_factory=dict)
 
 
 class RunCache:
@@ -248,10 +250,11 @@ class CachedSimulation(Simulation):
                 "nominal_hand_xyz": entry["nominal_hand_xyz"].copy()}
 
     def _kinematics_data(self) -> mujoco.MjData:
-        entry = self._pieces.entry
-        if entry.fk_data is None:
-            entry.fk_data = super()._kinematics_data()
-        return entry.fk_data
+        scratch = self._pieces.entry.fk_data
+        thread = threading.get_ident()
+        if thread not in scratch:
+            scratch[thread] = super()._kinematics_data()
+        return scratch[thread]
 
     def robot_xml(self) -> str | None:  # type: ignore[override]
         """The scene's XML, made once per scene, and only when a log is kept."""
