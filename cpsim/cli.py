@@ -80,7 +80,15 @@ def _no_opengl_unless_rendering(args: argparse.Namespace, scenario: Any) -> None
     still render. A scenario with an addon (vision renders its eye cameras) keeps GL."""
     if (getattr(args, "own_process", False) and not args.video and not scenario.extra
             and "mujoco" not in sys.modules):
+        before = os.environ.get("MUJOCO_GL")
         os.environ["MUJOCO_GL"] = "disable"
+        import mujoco  # noqa: F401 - reads MUJOCO_GL here, once
+        # The user's value back: a frame drawn later in this process (cpsim.render.backend
+        # picks its context class itself) or in a child would otherwise find GL disabled.
+        if before is None:
+            del os.environ["MUJOCO_GL"]
+        else:
+            os.environ["MUJOCO_GL"] = before
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -64,6 +64,28 @@ def test_a_run_that_draws_no_frame_loads_no_opengl(tmp_path, extra, opengl):
     assert (tmp_path / "r" / "video.mp4").exists() is opengl
 
 
+#: The same, then a frame's GL context in that process (a script that calls main() and goes on).
+_THEN_RENDER = _OWN_PROCESS.replace("print(", """import os
+from cpsim.render.backend import gl_context_class
+backend = gl_context_class()[0]
+print(json.dumps({"gl": os.environ.get("MUJOCO_GL"), "backend": backend}))
+print(""")
+
+
+def test_a_run_without_frames_leaves_mujoco_gl_as_it_found_it(tmp_path):
+    """MUJOCO_GL=disable is for MuJoCo's import only: afterwards the variable is the user's
+    again, so the process (or a child it starts) can still render."""
+    import os
+
+    out = subprocess.run([sys.executable, "-c", _THEN_RENDER, "run", "reach", "--set",
+                          "run.duration_s=0.3", "--out", str(tmp_path / "r")],
+                         check=True, capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "MUJOCO_GL": "egl"})
+    gl = json.loads(out.stdout.strip().splitlines()[-2])
+    assert gl == {"gl": "egl", "backend": "egl"}
+    assert json.loads(out.stdout.strip().splitlines()[-1])["code"] == 0
+
+
 def test_log_members_are_written_as_numpy_writes_them(tmp_path):
     """log.npz members are written from views of the arrays in slices (no whole-array copy);
     the bytes are np.lib.format.write_array's for every layout a log can hold, and load."""
