@@ -9,14 +9,17 @@ export MUJOCO_GL ?= egl
 
 setup: $(STAMP)
 
-# Setup ends by compiling the demo's numba kernels once, into numba's cache next to the
-# sources: the first `cpsim run` then starts in about 2 s instead of waiting some 18 s on the
-# compiler (the bench row "first run, cold numba cache" measures the wait without this).
+# Setup drops the new libraries' page cache (scripts/settle_page_cache.py: freshly written,
+# they stay cached as large folios and every process counts whole folios as resident), then
+# compiles the demo's numba kernels once, into numba's cache next to the sources: the first
+# `cpsim run` then starts in about 2 s instead of waiting some 8 s on the compiler (the bench
+# row "first run, cold numba cache" measures the wait without this).
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[test]'
-	@echo "compiling the numba kernels once (about 20 s) ..."
+	$(PY) scripts/settle_page_cache.py $(VENV)
+	@echo "compiling the numba kernels once (about 10 s) ..."
 	$(VENV)/bin/cpsim run hold --out $(VENV)/warmup-run > /dev/null
 	rm -rf $(VENV)/warmup-run
 	touch $(STAMP)

@@ -268,9 +268,11 @@ def run(quick: bool) -> list[dict[str, Any]]:
         mem = peak_rss("hold", 10.0)
         rows.append(_row("peak RSS, hold 10 s with its log", mem["peak_kb"] / 1024, "MB",
                          RSS_TARGET_MB,
-                         note=f"`cpsim run hold --set run.duration_s=10` in a fresh process, "
+                         note=f"`cpsim run hold --set run.duration_s=10` as a process of its "
+                              f"own, warm numba cache (as after make setup), "
                               f"log{' and plot' if mem['plot'] else ''} written; "
-                              f"{mem['base_kb'] / 1024:.0f} MB after importing the runner, "
+                              f"{mem['base_kb'] / 1024:.0f} MB for a process importing the "
+                              f"runner alone (GL backend included), "
                               f"log {mem['log_bytes'] / 2**20:.1f} MB in memory, "
                               f"{mem['npz_bytes'] / 2**20:.1f} MB as npz, {mem['ticks']} ticks"))
     except (subprocess.SubprocessError, OSError, ValueError, KeyError) as exc:
