@@ -569,8 +569,8 @@ def _basis_dofs(ph, W, CH, B, with_df, F, DF):
     N = CH.shape[1]
     if B.shape[0] < n * (N + 2):
         raise ValueError("_basis_dofs: scratch B shorter than n_dof (n_basis + 2)")
-    # with_df as a run-time bool: the callers pass literals, each of which would compile a
-    # version of its own of the union path (only this function is compiled twice)
+    # with_df is a run-time bool (the callers do not pass literals, each of which would
+    # compile a version of its own of this function and of the union path)
     if _UNION:  # a constant: the narrow variant (_basis_dofs_narrow) has no union path at all
         if n >= UNION_MIN_DOFS and _basis_dofs_union(ph, W, CH, B, with_df is not False, F, DF):
             return
@@ -854,7 +854,8 @@ def _basis_f_all(T, W, CH, Q, slot, B):
     if _all_equal(ph):
         s = ph[0]
         if Q[slot, 0] != s:
-            _fill_slot(s, CH, Q, slot, False)
+            # with_df a run-time False: with a literal, _fill_slot compiles a version of its own
+            _fill_slot(s, CH, Q, slot, n < 0)
         N = CH.shape[1]
         i0, i1 = int(Q[slot, 2 + 2 * N]), int(Q[slot, 3 + 2 * N])
         # basis-outer, DOF-inner: the DOFs' sums are independent (each in the order of
@@ -866,7 +867,7 @@ def _basis_f_all(T, W, CH, Q, slot, B):
             for j in range(n):
                 out[j] += p * W[j, i]
     else:
-        _basis_dofs(ph, W, CH, B, False, out, out)
+        _basis_dofs(ph, W, CH, B, n < 0, out, out)  # with_df a run-time False (see above)
 
 
 @njit(cache=True, error_model="numpy", **_INNER)
@@ -1044,14 +1045,15 @@ def _make_outputs(kind: int, wide: int):
         shared = _row_equal(S, r)
         sx = 0.0
         if not shared:
+            # with_df a run-time True: the stages' calls (False) share its compiled version
             if wide:
-                _basis_dofs(S[r], W, CH, B, True, S[R_F], S[R_DF])
+                _basis_dofs(S[r], W, CH, B, n >= 0, S[R_F], S[R_DF])
             else:
-                _basis_dofs_narrow(S[r], W, CH, B, True, S[R_F], S[R_DF])
+                _basis_dofs_narrow(S[r], W, CH, B, n >= 0, S[R_F], S[R_DF])
         else:
             s = S[r, 0]
             if Q[3, 0] != s:
-                _fill_slot(s, CH, Q, 3)
+                _fill_slot(s, CH, Q, n - n + 3, n >= 0)  # slot 3, with df: run-time values
             N = CH.shape[1]
             i0, i1 = int(Q[3, 2 + 2 * N]), int(Q[3, 3 + 2 * N])
             sx = Q[3, 1 + 2 * N]
