@@ -21,9 +21,13 @@ from cpsim.policy.demo import bench_demo
 from cpsim.sim import tick_kernels
 
 
+def _rel_error(a, b):
+    """Largest |a - b| over max(1, |b|)."""
+    return float(np.abs(a - b).max()) / max(1.0, float(np.abs(b).max()))
+
+
 def _close(a, b, what):
-    scale = max(1.0, float(np.abs(b).max()))
-    assert np.abs(a - b).max() <= 1e-12 * scale, what
+    assert _rel_error(a, b) <= 1e-12, what
 
 
 @pytest.mark.parametrize("kind", ["cp2001", "dmp"])
@@ -56,13 +60,17 @@ def test_each_step_variant_is_its_kind_and_coupling(kind, coupled, integrator, n
 
 
 @pytest.mark.parametrize("kind", ["cp2001", "dmp"])
-def test_the_rollout_variant_is_its_kind(kind):
-    pol = fit(*bench_demo(3), kind=kind)
-    ref = fit(*bench_demo(3), kind=kind, backend="numpy")
+@pytest.mark.parametrize("n_dof", [3, K.UNION_MIN_DOFS + 1])  # the narrow and the wide stepper
+def test_the_rollout_variant_is_its_kind(kind, n_dof):
+    pol = fit(*bench_demo(n_dof), kind=kind)
+    ref = fit(*bench_demo(n_dof), kind=kind, backend="numpy")
     ref.weights = pol.weights
     a, b = pol.rollout(dt=0.02), ref.rollout(dt=0.02)
-    for name in ("y", "yd", "ydd", "r", "s"):
-        _close(getattr(a, name), getattr(b, name), name)
+    errors = {name: _rel_error(getattr(a, name), getattr(b, name))
+              for name in ("y", "yd", "ydd", "r", "s")}
+    assert max(errors.values()) <= 1e-12, errors
+    # the plan moved (a rollout of the other kind, or one that never stepped, would differ)
+    assert np.ptp(a.y[:, 0]) > 1e-3 and len(a.t) > 10
 
 
 def test_every_tick_variant_is_tied_to_the_sources_it_compiles_in():
