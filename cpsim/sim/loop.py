@@ -354,6 +354,10 @@ class Simulation:
         qs[:, self.driven_idx] = driven_rows
         return qs
 
+    def hand_site_id(self) -> int:
+        """MuJoCo id of the right fingertip site (the hand paths' and the subgoals' point)."""
+        return self.model.site(self.robot.spec.site("right_fingertip")).id
+
     def _kinematics_data(self) -> mujoco.MjData:
         """Scratch MjData for kinematics after the run (the run's own data keeps its state).
         Made once: a new MjData costs about 0.5 ms, as much as a hundred samples."""
@@ -364,7 +368,7 @@ class Simulation:
     def _fingertip(self, qs: np.ndarray) -> np.ndarray:
         """Right fingertip positions (S, 3) [m] at joint angles ``qs`` (S, 30), by MuJoCo."""
         m, d = self.model, self._kinematics_data()
-        site = m.site(self.robot.spec.site("right_fingertip")).id
+        site = self.hand_site_id()
         qadr = self.robot.qpos_adr
         # views written and read per sample (a fancy index costs more than the copy)
         q0 = int(qadr[0]) if len(qadr) else 0
@@ -521,7 +525,7 @@ class Simulation:
         hand_ks = self._hand_ticks(n) if m.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4 \
             else np.zeros(0, np.int64)
         hand_xyz = np.empty((len(hand_ks), 3))
-        tip = d.site_xpos[m.site(self.robot.spec.site("right_fingertip")).id]
+        tip = d.site_xpos[self.hand_site_id()]
         hi, next_hand = 0, int(hand_ks[0]) if len(hand_ks) else -1
         # Sensing and the policy are split only on ticks with Python work between them; a
         # sensor fault is switched on and off at hook ticks, so ``split`` changes only there.

@@ -52,7 +52,7 @@ class Sequence(Addon):
         self.dt = sim.dt
         self.err = np.full((sim.n_ticks, len(self.items)), np.nan)
         self.scratch = mujoco.MjData(sim.model)
-        self.site = sim.model.site(sim.robot.spec.site("right_fingertip")).id
+        self.site = sim.hand_site_id()
         # The nominal plan replays the goal schedule the same way (restart or set_goal).
         sim.goal_restarts = self.restart
 
